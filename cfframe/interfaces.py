@@ -28,12 +28,25 @@ Every component class has a nested frozen dataclass ``Options`` (built with
 from __future__ import annotations
 
 import abc
-import dataclasses
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any, ClassVar
 
 import numpy as np
+
+from .options import options_to_dict
+from .records import (
+    BackReactionResult,
+    Body,
+    DomainSet,
+    EOSState,
+    Layout,
+    MatterSample,
+    MatterSampler,
+    MetricAtPoints,
+    ParticleState,
+    SolveRecord,
+)
 
 __all__ = [
     "EOSState",
@@ -44,6 +57,7 @@ __all__ = [
     "HydroScheme",
     "Layout",
     "Body",
+    "DomainSet",
     "Discretization",
     "FieldEvaluator",
     "MetricAtPoints",
@@ -79,8 +93,6 @@ class Component(abc.ABC):  # noqa: B024 - abstract methods live in the seams
 
     def provenance(self) -> dict[str, Any]:
         """Name, class and options, written into every output file."""
-        from .options import options_to_dict
-
         return {"name": self.entry_point_name or type(self).__name__,
                 "class": f"{type(self).__module__}.{type(self).__qualname__}",
                 "options": options_to_dict(self.options)}
@@ -89,22 +101,6 @@ class Component(abc.ABC):  # noqa: B024 - abstract methods live in the seams
 # ----------------------------------------------------------------------------------------
 # Equation of state
 # ----------------------------------------------------------------------------------------
-@dataclass(frozen=True)
-class EOSState:
-    """Thermodynamic state at a set of points (all arrays of one shape).
-
-    pressure : P
-    eps : specific internal energy epsilon
-    enthalpy : specific enthalpy h = 1 + eps + P/rho (paper Eq. 11)
-    cs2 : squared sound speed (dP/de at fixed entropy, e = rho (1 + eps)), in units of c^2
-    """
-
-    pressure: np.ndarray
-    eps: np.ndarray
-    enthalpy: np.ndarray
-    cs2: np.ndarray
-
-
 class EquationOfState(Component):
     """P, eps, h, c_s^2 as functions of rest-mass density rho and an entropy label s.
 
@@ -153,119 +149,6 @@ class EquationOfState(Component):
 
 
 # ----------------------------------------------------------------------------------------
-# Particles and matter sampling
-# ----------------------------------------------------------------------------------------
-@dataclass
-class ParticleState:
-    """The evolved particle data (what a snapshot or checkpoint stores).
-
-    ids : (n,) int64, stable across the run whatever order particles are stored in
-    positions : (n, 3) x^i
-    u_tilde : (n, 3) specific momentum u~_i = h u_i (Eq. 10); at half steps in the leapfrog
-    masses : (n,) rest masses m_a (conserved)
-    smoothing_length : (n,) h_a (kernel support 2 h_a)
-    entropy : (n,) EOS entropy label s (k for a polytrope)
-    """
-
-    ids: np.ndarray
-    positions: np.ndarray
-    u_tilde: np.ndarray
-    masses: np.ndarray
-    smoothing_length: np.ndarray
-    entropy: np.ndarray
-
-    def __post_init__(self):
-        self.ids = np.ascontiguousarray(self.ids, dtype=np.int64)
-        self.positions = np.ascontiguousarray(self.positions, dtype=float).reshape(-1, 3)
-        self.u_tilde = np.ascontiguousarray(self.u_tilde, dtype=float).reshape(-1, 3)
-        for name in ("masses", "smoothing_length", "entropy"):
-            setattr(self, name, np.ascontiguousarray(getattr(self, name), dtype=float).ravel())
-        n = len(self.ids)
-        for name in ("positions", "u_tilde", "masses", "smoothing_length", "entropy"):
-            if len(getattr(self, name)) != n:
-                raise ValueError(f"ParticleState.{name} has {len(getattr(self, name))} rows, "
-                                 f"ids has {n}")
-
-    @property
-    def n(self) -> int:
-        return len(self.ids)
-
-    def copy(self) -> ParticleState:
-        return ParticleState(*(np.array(getattr(self, f.name), copy=True)
-                               for f in dataclasses.fields(self)))
-
-    def sorted_by_id(self) -> ParticleState:
-        order = np.argsort(self.ids, kind="stable")
-        return ParticleState(*(getattr(self, f.name)[order] for f in dataclasses.fields(self)))
-
-
-@dataclass(frozen=True)
-class MatterSample:
-    """Matter at a set of points, as the field sources need it (DESIGN.md, Decisions).
-
-    rho_star : (m,) rest-mass density rho_* (Eq. 8 evaluated at the points)
-    entropy : (m,) mass-weighted entropy label (sum m s W / sum m W; any value where
-        rho_star = 0)
-    u_tilde : (m, 3) density-weighted specific momentum (sum m u~ W / sum m W; zero where
-        rho_star = 0)
-    """
-
-    rho_star: np.ndarray
-    entropy: np.ndarray
-    u_tilde: np.ndarray
-
-
-#: ``sampler(points (m,3), weights (n,) or None) -> MatterSample``; ``weights`` are the
-#: optional per-particle weights f_a of a binary's star split (paper Eqs. 62-64).
-MatterSampler = Callable[[np.ndarray, "np.ndarray | None"], MatterSample]
-
-
-# ----------------------------------------------------------------------------------------
-# Where the bodies are
-# ----------------------------------------------------------------------------------------
-@dataclass(frozen=True)
-class Body:
-    """One body of a layout: centre, the radius of its matter, and its particle weights.
-
-    center : (3,) centre of mass of the body
-    surface_radius : radius of the sphere (from ``center``) enclosing the particles whose
-        density exceeds the layout's density cut (the spectral nucleus boundary)
-    support_radius : radius enclosing the full kernel support of every particle of the body
-    axes : (3,) ellipsoid semi-axes (a, b, c) of the body in its own frame (Eqs. 30-38);
-        equal to ``surface_radius`` for a sphere
-    angle : tidal-lag angle Phi_q of the ellipsoid in the rotated frame (Eq. 30)
-    weights : (n,) per-particle weights f_a for this body's sources, or None (all 1)
-    """
-
-    center: np.ndarray
-    surface_radius: float
-    support_radius: float
-    axes: np.ndarray | None = None
-    angle: float = 0.0
-    weights: np.ndarray | None = None
-
-
-@dataclass(frozen=True)
-class Layout:
-    """Where the matter is this step, computed from the particles (cfframe/layout.py).
-
-    bodies : one :class:`Body` for a single star, two for a binary
-    symmetry : "none", "equatorial" (z -> -z) or "spherical" (l = 0 only)
-    frame_angle : rotation angle phi' of the binary frame (Eq. 25), 0 for one body
-    frame_center : (3,) origin of the rotated frame (Eq. 26)
-    """
-
-    bodies: tuple[Body, ...]
-    symmetry: str = "none"
-    frame_angle: float = 0.0
-    frame_center: np.ndarray = field(default_factory=lambda: np.zeros(3))
-
-    @property
-    def kind(self) -> str:
-        return "single" if len(self.bodies) == 1 else "binary"
-
-
-# ----------------------------------------------------------------------------------------
 # Field solver: a discretization contract + the Metric result
 # ----------------------------------------------------------------------------------------
 class FieldEvaluator(abc.ABC):
@@ -280,9 +163,22 @@ class FieldEvaluator(abc.ABC):
         covers all space).
         """
 
+    @classmethod
+    def concat(cls, evaluators: Sequence[FieldEvaluator]) -> FieldEvaluator | None:
+        """One evaluator for the rows of several evaluators of this class, merged into a
+        single pass over the points; None (the default) when the class cannot merge them
+        (the core then stacks them row-wise)."""
+        return None
+
+
+#: The expansion centre of a discretization that does not set one.
+_ORIGIN = np.zeros(3)
+_ORIGIN.setflags(write=False)
+
 
 class Discretization(abc.ABC):
-    """What a field solver offers the core's nonlinear CF iteration (:mod:`cfframe.fields`).
+    """One domain set's discretization, as the core's nonlinear CF iteration sees it
+    (:mod:`cfframe.fields`).
 
     The core samples the matter at :attr:`nodes`, forms the sources of Eqs. (14), (15),
     (18) there, and asks for Poisson solves, gradients and evaluators.  Fields are
@@ -298,22 +194,37 @@ class Discretization(abc.ABC):
     * ``volume_weights`` integrate node values: ``sum(w * f) ~ integral of f d^3x`` over the
       covered region (all space for a spectral solver).  Under a symmetry the weights
       already account for the mirrored half.
-    * under a symmetry, ``solve_poisson``, ``gradient``, ``evaluator`` and ``far_field``
-      accept the keyword ``vector=True``: the batch is Cartesian vector components
-      (k = 3 per vector), whose z component is odd under equatorial symmetry and which is
-      radial under spherical symmetry; the core passes it for the shift.
+    * under a symmetry, ``solve_poisson``, ``gradient``, ``evaluator``, ``far_field`` and
+      ``far_field_dipole`` accept the keyword ``vector=True``: the batch is Cartesian
+      vector components (k = 3 per vector), whose z component is odd under equatorial
+      symmetry and which is radial under spherical symmetry; the core passes it for the
+      shift.
 
-    Optional extras the core uses when present: ``center`` (3,) (the expansion centre),
-    ``far_field_dipole(values)`` (the 1/r^2 coefficients, for Eq. 43) and
-    ``solve_vector_poisson(source)`` (a method-specific vector solve replacing the
-    four-scalar decomposition of :mod:`cfframe.fields.vector_poisson`).
+    Declared capabilities (class attributes the core reads; no other attribute is probed):
+
+    * :attr:`center` -- the expansion centre (moments and surface terms are taken about
+      it and moved to the origin by the core);
+    * :attr:`symmetry` -- what the nodes assume;
+    * :attr:`far_radius` -- ``inf`` when the method covers all space and
+      :meth:`far_field` / :meth:`far_field_dipole` are exact limits at infinity; finite
+      when the surface integrals are taken on the sphere of that radius about ``center``;
+    * :attr:`has_far_field_dipole` -- :meth:`far_field_dipole` is implemented;
+    * :attr:`has_vector_poisson` -- :meth:`solve_vector_poisson` replaces the core's
+      four-scalar decomposition (:mod:`cfframe.fields.vector_poisson`).
     """
 
+    #: (3,) expansion centre of the nodes (the body's centre of mass for a domain set
+    #: centred on a star, the grid or mesh centre otherwise).
+    center: np.ndarray = _ORIGIN
     #: "none", "equatorial" or "spherical": what the nodes assume.
     symmetry: str = "none"
     #: Radius at which far-field surface integrals (Eqs. 41, 43) are taken; ``inf`` for a
     #: method that covers all space and evaluates at infinity exactly.
     far_radius: float = np.inf
+    #: True if :meth:`far_field_dipole` is implemented.
+    has_far_field_dipole: ClassVar[bool] = False
+    #: True if :meth:`solve_vector_poisson` is implemented.
+    has_vector_poisson: ClassVar[bool] = False
 
     @property
     @abc.abstractmethod
@@ -344,59 +255,26 @@ class Discretization(abc.ABC):
     def far_field(self, values: np.ndarray) -> np.ndarray:
         """``lim_{r->inf} r * f`` of the monopole of each field ``(k, q) -> (k,)``.
 
-        The default evaluates ``r f`` averaged over a sphere of radius ``far_radius``;
-        methods that know the asymptotics exactly override it.
+        Required when ``far_radius`` is infinite.  A method with a finite ``far_radius``
+        may leave it: the core then averages ``r f`` over the sphere of that radius
+        (:func:`cfframe.fields.surface.far_field`).
         """
-        from .fields.surface import sphere_average_r_f
+        raise NotImplementedError(f"{type(self).__name__} does not implement far_field")
 
-        return sphere_average_r_f(self, values)
+    def far_field_dipole(self, values: np.ndarray) -> np.ndarray:
+        """``lim r^2 (3/4pi) \\oint f n_j dOmega`` about :attr:`center`, ``(k, q) -> (k, 3)``
+        (the 1/r^2 coefficients, for Eq. 43); only if :attr:`has_far_field_dipole`."""
+        raise NotImplementedError(f"{type(self).__name__} does not implement far_field_dipole")
+
+    def solve_vector_poisson(self, source: np.ndarray) -> np.ndarray:
+        """``Lap N^i + (1/3) d_i d_j N^j = S^i`` for ``(3k, q)`` sources; only if
+        :attr:`has_vector_poisson`."""
+        raise NotImplementedError(f"{type(self).__name__} does not implement "
+                                  f"solve_vector_poisson")
 
     def describe(self) -> dict[str, Any]:
-        """Resolution and geometry, for the solve record and provenance."""
+        """Resolution and geometry, for the solve record, provenance and checkpoints."""
         return {"nodes": int(self.nodes.shape[0]), "symmetry": self.symmetry}
-
-
-@dataclass
-class MetricAtPoints:
-    """The CF metric and its first derivatives at ``m`` points.
-
-    lapse : (m,) N;  d_lapse : (m, 3) d_i N
-    conformal_factor : (m,) A;  d_conformal_factor : (m, 3) d_i A
-    shift : (m, 3) N^i;  d_shift : (m, 3, 3) with ``d_shift[a, i, j] = d_i N^j``
-    """
-
-    lapse: np.ndarray
-    conformal_factor: np.ndarray
-    shift: np.ndarray
-    d_lapse: np.ndarray
-    d_conformal_factor: np.ndarray
-    d_shift: np.ndarray
-
-    @classmethod
-    def flat(cls, m: int) -> MetricAtPoints:
-        """Minkowski space at ``m`` points: N = A = 1, no shift."""
-        return cls(np.ones(m), np.ones(m), np.zeros((m, 3)), np.zeros((m, 3)),
-                   np.zeros((m, 3)), np.zeros((m, 3, 3)))
-
-    def take(self, index) -> MetricAtPoints:
-        return MetricAtPoints(*(getattr(self, f.name)[index] for f in dataclasses.fields(self)))
-
-
-@dataclass
-class SolveRecord:
-    """What a field solve did: iterations, residuals, convergence, timing, method."""
-
-    iterations: int = 0
-    residual_history: list[float] = field(default_factory=list)
-    converged: bool = True
-    wall_time: float = 0.0
-    formulation: str = ""
-    acceleration: str = ""
-    details: dict[str, Any] = field(default_factory=dict)
-
-    @property
-    def residual(self) -> float:
-        return self.residual_history[-1] if self.residual_history else 0.0
 
 
 class Metric(abc.ABC):
@@ -404,9 +282,10 @@ class Metric(abc.ABC):
 
     A metric may be the sum of several expansions (a binary's two domain sets), so
     :meth:`at` is the one way to read it.  ``globals`` holds the solve's global
-    quantities (keys: ``adm_mass_surface`` Eq. 41, ``adm_mass_rho2`` the spectral part of
-    Eq. 42, ``angular_momentum_surface`` (3,) Eq. 43, ``rho2_moment`` (3, 3) the integral
-    of rho_2 x^k x^l for Eq. 48), each present where the method can compute it.
+    quantities, about the coordinate origin (keys: ``adm_mass_surface`` Eq. 41,
+    ``adm_mass_rho2`` the spectral part of Eq. 42, ``angular_momentum_surface`` (3,)
+    Eq. 43, ``linear_momentum`` (3,) the ADM momentum, ``rho2_moment`` (3, 3) the
+    integral of rho_2 x^k x^l for Eq. 48), each present where the method can compute it.
     """
 
     record: SolveRecord
@@ -430,17 +309,19 @@ class Metric(abc.ABC):
 class FieldSolver(Component):
     """Solves the CF field equations (14), (15), (18) for a given matter distribution.
 
-    Most plugins implement only :meth:`discretize`; the default :meth:`solve` runs the
-    core's nonlinear CF iteration (:func:`cfframe.fields.solve_cf`) on that
-    discretization, so every solver shares sources, acceleration, convergence test and
-    failure report.  A solver with a different structure (a binary split into two domain
-    sets, or the exact ``flat`` metric) overrides :meth:`solve`.
+    Solvers that discretize the equations subclass :class:`cfframe.fields.CFFieldSolver`,
+    which runs the core's nonlinear CF iteration over the solver's list of domain sets
+    (:class:`DomainSet`), so every solver shares sources, acceleration, convergence test,
+    globals and failure report; they implement only ``domain_sets``.  A solver with a
+    different structure (the exact ``flat`` metric) implements :meth:`solve` directly.
     """
 
-    @abc.abstractmethod
-    def discretize(self, layout: Layout) -> Discretization:
-        """The discretization for this layout (re-used by the solver when unchanged)."""
+    #: The largest number of bodies a layout may have for this solver: 1 for a solver
+    #: that solves one star only, 2 for one that solves binaries.  The run refuses a
+    #: layout with more bodies with a one-line error.
+    max_bodies: ClassVar[int] = 1
 
+    @abc.abstractmethod
     def solve(self, sampler: MatterSampler, eos: EquationOfState, layout: Layout,
               previous: Metric | None = None) -> Metric:
         """Solve the CF equations for the matter given by ``sampler``.
@@ -448,10 +329,6 @@ class FieldSolver(Component):
         ``previous`` is the last metric of this solver (warm start).  Raises
         :class:`cfframe.errors.FieldSolveError` if the iteration does not converge.
         """
-        from .fields import solve_cf
-
-        return solve_cf(self.discretize(layout), sampler, eos, layout=layout,
-                        previous=previous, options=self.cf_options())
 
     @classmethod
     def resolution_ladder(cls) -> dict[str, dict[str, Any]]:
@@ -462,16 +339,6 @@ class FieldSolver(Component):
     def metric_from_state(self, state: dict[str, Any]) -> Metric | None:
         """Rebuild a metric saved with :meth:`Metric.to_state` (None if unsupported)."""
         return None
-
-    def cf_options(self):
-        """Options of the core CF iteration (tolerance, acceleration, formulation).
-
-        A solver's ``Options`` inherits :class:`cfframe.fields.options.CFIterationOptions`;
-        the fields found there are used, defaults otherwise.
-        """
-        from .fields.options import iteration_options_of
-
-        return iteration_options_of(self.options)
 
 
 # ----------------------------------------------------------------------------------------
@@ -563,18 +430,50 @@ class HydroScheme(Component):
         """
         return {}
 
+    # -- services for initial data (optional) ------------------------------------------
+    # The HCP lattice (cfframe.initial_data.lattice) fits particle masses to a target
+    # rho_*(x) with the scheme's own density estimate, so that the particles start in
+    # equilibrium with the scheme that evolves them.  These methods need no particles
+    # (they are called before initialize); a scheme without them cannot take lattice
+    # initial data, and says so.
+
+    def _lacks(self, method: str, needed_for: str):
+        from .errors import SceneError
+
+        return SceneError(f"hydro scheme {self.entry_point_name or type(self).__name__!r} "
+                          f"({type(self).__module__}.{type(self).__qualname__}) does not "
+                          f"provide {method}(), needed for {needed_for}")
+
+    def smoothing_length_for_neighbours(self, number_density: float,
+                                        n_neighbours: float) -> float:
+        """The smoothing length at which particles of uniform ``number_density`` have
+        ``n_neighbours`` neighbours (the scheme's kernel support)."""
+        raise self._lacks("smoothing_length_for_neighbours", "HCP-lattice initial data")
+
+    def relaxed_smoothing_length(self, positions: np.ndarray, smoothing_length: np.ndarray,
+                                 n_neighbours: float, symmetry: str = "none") -> np.ndarray:
+        """``(n,)`` smoothing lengths relaxed, at fixed ``positions``, from
+        ``smoothing_length`` to the scheme's neighbour number ``n_neighbours`` (its own
+        relaxation rule, so the evolution keeps them)."""
+        raise self._lacks("relaxed_smoothing_length", "HCP-lattice initial data with "
+                          "adapted smoothing lengths")
+
+    def density_estimator(self, positions: np.ndarray, smoothing_length: np.ndarray,
+                          symmetry: str = "none") -> Callable[[np.ndarray], np.ndarray]:
+        """The scheme's rest-mass density at fixed particles, as a function of their masses.
+
+        Returns ``estimate(masses (n,)) -> rho_* (n,)`` at ``positions`` (n, 3) with
+        ``smoothing_length`` (n,), in the given order; ``symmetry`` as for
+        :meth:`initialize` (mirror images below z = 0).  Called many times with new masses
+        on the same particles, so the neighbour search belongs in this call, not in
+        ``estimate``.
+        """
+        raise self._lacks("density_estimator", "HCP-lattice initial data")
+
 
 # ----------------------------------------------------------------------------------------
 # Back-reaction
 # ----------------------------------------------------------------------------------------
-@dataclass
-class BackReactionResult:
-    """An extra acceleration ``(n, 3)`` and the quantities it used (recorded each step)."""
-
-    acceleration: np.ndarray
-    record: dict[str, Any] = field(default_factory=dict)
-
-
 class BackReaction(Component):
     """Radiation back-reaction: an extra term in d u~_i/dt (paper Eq. 45)."""
 

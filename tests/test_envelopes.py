@@ -15,7 +15,7 @@ import cfframe
 from cfframe import registry
 from cfframe.compare import _exact_sampler
 from cfframe.envelopes import _polytrope, _spherical_layout, run_sweep
-from cfframe.errors import CFFrameError, FieldSolveError, OptionError
+from cfframe.errors import CFFrameError, FieldSolveError, OptionError, SceneError
 from cfframe.initial_data import tov
 from cfframe.interfaces import Body, Layout, MatterSample
 
@@ -166,27 +166,30 @@ def test_non_finite_matter_is_rejected_before_the_solve(solver, stars):
 @pytest.mark.parametrize("solver", SOLVERS)
 def test_two_body_layout_is_solved_or_refused_clearly(solver, stars):
     """Strongly non-spherical matter: a solver either handles a two-body layout or refuses
-    it with NotImplementedError naming binaries, never by solving about one body."""
+    it with a one-line error (its declared ``max_bodies``), never by solving about one
+    body.  Each body's weights select its star (as particle weights select particles)."""
     star = stars[1.28e-3]
     r = star.radius
     d = 3.0 * r
     bodies = tuple(Body(center=np.array([sx * d / 2, 0.0, 0.0]), surface_radius=r,
-                        support_radius=r, axes=np.full(3, r)) for sx in (-1, 1))
+                        support_radius=r, axes=np.full(3, r), weights=np.eye(2)[i])
+                   for i, sx in enumerate((-1, 1)))
     layout = Layout(bodies=bodies, symmetry="equatorial")
     one = _exact_sampler(star)
 
     def sampler(points, weights=None):
+        wa, wb = (1.0, 1.0) if weights is None else weights
         a = one(points - bodies[0].center)
         b = one(points - bodies[1].center)
-        return MatterSample(a.rho_star + b.rho_star, a.entropy + b.entropy,
-                            a.u_tilde + b.u_tilde)
+        return MatterSample(wa * a.rho_star + wb * b.rho_star, a.entropy,
+                            wa * a.u_tilde + wb * b.u_tilde)
 
     s = registry.create("field_solver", solver, CHEAP.get(solver, {}))
-    try:
-        metric = s.solve(sampler, star.eos, layout)
-    except NotImplementedError as exc:
-        assert "binary" in str(exc)
+    if type(s).max_bodies < 2:
+        with pytest.raises(SceneError, match="at most 1 body"):
+            s.solve(sampler, star.eos, layout)
         return
+    metric = s.solve(sampler, star.eos, layout)
     m = metric.at(np.array([[0.0, 0.0, 0.0], [d / 2, 0.0, 0.0]]))
     assert np.all(np.isfinite(m.lapse))
     assert m.lapse[1] < m.lapse[0] < 1.0  # deeper at a star's centre than between them

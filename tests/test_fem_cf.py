@@ -9,12 +9,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from cfframe_eos.polytrope import Polytrope, PolytropeOptions
-from cfframe_fem.solver import FEMOptions, FEMSolver, angular_momentum_at_radius
+from cfframe_fem.solver import FEMOptions, FEMSolver
 
 from cfframe import registry
 from cfframe.errors import OptionError
 from cfframe.fields import solve_cf
 from cfframe.fields.options import CFIterationOptions
+from cfframe.fields.surface import angular_momentum_at_radius
 from cfframe.initial_data import tov
 from cfframe.interfaces import Body, Layout, MatterSample
 from cfframe.options import build_options

@@ -46,8 +46,14 @@ def test_domains_follow_the_body():
     assert d.describe()["domains"] == 4
     s2 = SpectralSolver(SpectralSolver.Options(nucleus_boundary="support", nucleus_factor=1.5))
     assert s2.discretize(Layout(bodies=(body,))).radii[0] == pytest.approx(6.0)
-    with pytest.raises(NotImplementedError, match="binary"):
-        s.discretize(Layout(bodies=(body, body)))
+    # a binary: one domain set per body, centred on it, carrying that body's matter
+    other = Body(center=np.array([-4.0, 0.0, 0.0]), surface_radius=2.0, support_radius=2.5)
+    sets = s.domain_sets(Layout(bodies=(body, other), symmetry="equatorial"))
+    assert [st.body for st in sets] == [0, 1]
+    np.testing.assert_allclose(sets[1].discretization.center, [-4, 0, 0])
+    np.testing.assert_allclose(sets[1].discretization.radii, [2.0, 4.0, 10.0])
+    with pytest.raises(ValueError, match="2 domain sets"):
+        s.discretize(Layout(bodies=(body, other)))
 
 
 def test_metric_state_round_trip():

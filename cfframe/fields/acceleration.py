@@ -26,6 +26,8 @@ class Relaxation:
     """x <- x + w (G(x) - x)."""
 
     name = "relaxation"
+    #: Relaxation never restarts (the solve record reports the count for every method).
+    restarts = 0
 
     def __init__(self, factor: float):
         self.factor = float(factor)

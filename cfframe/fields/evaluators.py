@@ -26,13 +26,14 @@ class StackedEvaluator(FieldEvaluator):
 
 def stack_evaluators(evaluators) -> FieldEvaluator:
     """One evaluator for the rows of ``evaluators`` (merged into a single pass over the
-    points when their class offers ``concat``, e.g. the spectral evaluator)."""
+    points when their class implements :meth:`FieldEvaluator.concat`, e.g. the spectral
+    evaluator)."""
     evaluators = list(evaluators)
     if len(evaluators) == 1:
         return evaluators[0]
-    concat = getattr(type(evaluators[0]), "concat", None)
-    if concat is not None and all(type(e) is type(evaluators[0]) for e in evaluators):
-        merged = concat(evaluators)
+    cls = type(evaluators[0])
+    if all(type(e) is cls for e in evaluators):
+        merged = cls.concat(evaluators)
         if merged is not None:
             return merged
     return StackedEvaluator(evaluators)

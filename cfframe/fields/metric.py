@@ -24,7 +24,8 @@ import numpy as np
 
 from ..interfaces import FieldEvaluator, Metric, MetricAtPoints, SolveRecord
 
-__all__ = ["CFMetric", "CFWarmStart", "metric_from_primitives", "primitives_from_metric"]
+__all__ = ["CFMetric", "CFWarmStart", "CFWarmStartPart", "metric_from_primitives",
+           "primitives_from_metric"]
 
 
 def metric_from_primitives(formulation: str, values, gradients) -> MetricAtPoints:
@@ -66,14 +67,27 @@ def primitives_from_metric(formulation: str, lapse, conformal_factor, shift) -> 
 
 
 @dataclass(frozen=True)
+class CFWarmStartPart:
+    """One domain set's own part of a solve over several sets: its nodes, its primitive
+    values there and its expansion (evaluated at new nodes when the set moved)."""
+
+    nodes: np.ndarray
+    values: np.ndarray  # (5, q_i)
+    expansion: FieldEvaluator
+
+
+@dataclass(frozen=True)
 class CFWarmStart:
     """What a later solve starts from: primitive node values on the old nodes, and the
-    metric itself (evaluated at new nodes when the domains moved)."""
+    metric itself (evaluated at new nodes when the domains moved).  For a solve over
+    several domain sets ``nodes`` and ``values`` are those of all sets one after the
+    other and ``parts`` holds each set's own part; a single set has no parts."""
 
     formulation: str
     nodes: np.ndarray
     values: np.ndarray  # (5, q)
     metric: CFMetric
+    parts: tuple[CFWarmStartPart, ...] = ()
 
 
 class CFMetric(Metric):
@@ -86,11 +100,13 @@ class CFMetric(Metric):
     record : the :class:`SolveRecord` of the solve
     globals : global quantities (keys documented in :class:`cfframe.interfaces.Metric`)
     nodes, node_values : the solve's nodes and primitive values there (warm start, state)
+    state : what :meth:`to_state` returns (the solver rebuilds the metric from it)
+    parts : for several domain sets, each set's own part (:class:`CFWarmStartPart`)
     """
 
     def __init__(self, expansions, formulation: str, record: SolveRecord,
                  globals: dict[str, Any] | None = None, *, nodes=None, node_values=None,
-                 state: dict[str, Any] | None = None):
+                 state: dict[str, Any] | None = None, parts=()):
         if isinstance(expansions, FieldEvaluator):
             expansions = [expansions]
         self.expansions = list(expansions)
@@ -102,6 +118,7 @@ class CFMetric(Metric):
         self._nodes = None if nodes is None else np.asarray(nodes)
         self._node_values = None if node_values is None else np.asarray(node_values)
         self._state = state
+        self.parts = tuple(parts)
 
     def primitives(self, points, gradient: bool = True):
         """Summed primitive fields (5, m) and gradients (5, m, 3) at ``points``."""
@@ -130,7 +147,7 @@ class CFMetric(Metric):
     def warm_start(self) -> CFWarmStart | None:
         if self._nodes is None or self._node_values is None:
             return None
-        return CFWarmStart(self.formulation, self._nodes, self._node_values, self)
+        return CFWarmStart(self.formulation, self._nodes, self._node_values, self, self.parts)
 
     def to_state(self) -> dict[str, Any] | None:
         """The solver-provided state (nodes, primitive values, discretization description),

@@ -11,11 +11,13 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..physics import cf
 from .vector_poisson import vector_kwargs
 
-__all__ = ["sphere_average_r_f", "sphere_points", "adm_mass_surface",
+__all__ = ["sphere_average_r_f", "sphere_points", "far_field", "adm_mass_surface",
            "angular_momentum_surface", "angular_momentum_from_dipole",
-           "angular_momentum_at_radius"]
+           "angular_momentum_at_radius", "linear_momentum"]
+
 
 
 def sphere_points(disc, n_theta: int = 24, n_phi: int = 48):
@@ -28,7 +30,7 @@ def sphere_points(disc, n_theta: int = 24, n_phi: int = 48):
         raise NotImplementedError(f"{type(disc).__name__} covers all space "
                                   f"(far_radius = inf) but does not override far_field")
     x, w = np.polynomial.legendre.leggauss(n_theta)
-    if getattr(disc, "symmetry", "none") != "none":
+    if disc.symmetry != "none":
         keep = x > 0
         x, w = x[keep], 2.0 * w[keep]
     phi = 2.0 * np.pi * np.arange(n_phi) / n_phi
@@ -36,16 +38,50 @@ def sphere_points(disc, n_theta: int = 24, n_phi: int = 48):
     n = np.stack([np.outer(s, np.cos(phi)), np.outer(s, np.sin(phi)),
                   np.outer(x, np.ones(n_phi))], -1).reshape(-1, 3)
     wts = np.outer(w, np.full(n_phi, 2.0 * np.pi / n_phi)).ravel() * R * R
-    center = np.asarray(getattr(disc, "center", np.zeros(3)), dtype=float)
+    center = np.asarray(disc.center, dtype=float)
     return center + R * n, n, wts
 
 
-def sphere_average_r_f(disc, values) -> np.ndarray:
+def sphere_average_r_f(disc, values, **kw) -> np.ndarray:
     """``r`` times the average of each field over the sphere ``r = far_radius``: (k,)."""
     pts, _, wts = sphere_points(disc)
-    vals, _ = disc.evaluator(values).evaluate(pts, gradient=False)
+    vals, _ = disc.evaluator(values, **kw).evaluate(pts, gradient=False)
     vals = np.atleast_2d(vals)
     return float(disc.far_radius) * (vals @ wts) / wts.sum()
+
+
+def far_field(disc, values, **kw) -> np.ndarray:
+    """``lim r f`` of the monopole of each field: the discretization's own limit when it
+    covers all space, else ``r f`` averaged on its far sphere."""
+    if np.isfinite(disc.far_radius):
+        try:
+            return disc.far_field(values, **kw)
+        except NotImplementedError:
+            return sphere_average_r_f(disc, values, **kw)
+    return disc.far_field(values, **kw)
+
+
+def linear_momentum(disc, shift_source, fraction=None) -> np.ndarray:
+    """The ADM linear momentum P_k = (1/8 pi) \\oint K_kl dS_l at infinity, (3,), of the
+    shift solving Eq. (18) with the source ``shift_source (q, 3)`` (times ``fraction``).
+
+    The 1/r part of the solution of Eq. (18) is that of a point source of strength
+    s = int S d^3x: N = -(7 s + (s.n) n) / (32 pi r), whose ADM momentum with K of
+    Eq. (13) (ERRATA sign) is P = -s / (16 pi) (checked in
+    tests/test_fields_domain_sets.py against int rho_* u~, which the momentum constraint
+    makes equal).  A volume integral, so exact for every set of a binary (its share of
+    the source) and free of the far-field extrapolation of the x_k W^k product.
+    """
+    S = np.asarray(shift_source, dtype=float).reshape(-1, 3)
+    w = np.asarray(disc.volume_weights)
+    if fraction is not None:
+        w = w * fraction
+    P = -(w @ S) / (16.0 * np.pi)
+    if disc.symmetry == "equatorial":
+        P[2] = 0.0
+    elif disc.symmetry == "spherical":
+        P[:] = 0.0
+    return P
 
 
 def adm_mass_surface(disc, conformal_log_or_psi, *, formulation: str) -> float:
@@ -55,7 +91,7 @@ def adm_mass_surface(disc, conformal_log_or_psi, *, formulation: str) -> float:
     ``psi = exp((beta - nu)/2)``, so ``M = lim r (beta - nu)``.  ``conformal_log_or_psi``
     is ``beta - nu`` (formulation "nu_beta") or ``psi - 1`` ("psi") at the nodes.
     """
-    lim = float(np.ravel(disc.far_field(np.atleast_2d(conformal_log_or_psi)))[0])
+    lim = float(np.ravel(far_field(disc, np.atleast_2d(conformal_log_or_psi)))[0])
     return lim if formulation == "nu_beta" else 2.0 * lim
 
 
@@ -72,18 +108,24 @@ def angular_momentum_from_dipole(c) -> np.ndarray:
     return -0.25 * np.einsum("ijk,jk->i", eps, c)
 
 
-def angular_momentum_surface(disc, shift, metric_at=None) -> np.ndarray:
-    """J_i = (1/16 pi) eps_ijk \\oint (x^j K^{kl} - x^k K^{jl}) dS_l (Eq. 43), (3,).
+def angular_momentum_surface(disc, shift, metric_at=None, momentum=None) -> np.ndarray:
+    """J_i = (1/16 pi) eps_ijk \\oint (x^j K^{kl} - x^k K^{jl}) dS_l (Eq. 43), (3,), about
+    the coordinate origin.
 
-    ``shift`` (3, q) at the nodes.  Exact limit when the discretization offers
-    ``far_field_dipole``; otherwise on the far sphere, with K^{kl} from Eq. (13) using N
-    and A from ``metric_at(points)`` (a callable returning a MetricAtPoints) or 1.
+    ``shift`` (3, q) at the nodes.  Exact limit when the discretization covers all space
+    and offers ``far_field_dipole`` (the dipole is about its centre c, so c x P is added,
+    ``momentum`` P from :func:`linear_momentum`); otherwise on the far sphere, with K^{kl} from
+    Eq. (13) using N and A from ``metric_at(points)`` (a callable returning a
+    MetricAtPoints) or 1.
     """
-    from ..physics import cf
-
-    own = getattr(disc, "far_field_dipole", None)
-    if callable(own):
-        return angular_momentum_from_dipole(own(shift, **vector_kwargs(disc)))
+    if disc.has_far_field_dipole and not np.isfinite(disc.far_radius):
+        J = angular_momentum_from_dipole(disc.far_field_dipole(shift, **vector_kwargs(disc)))
+        c = np.asarray(disc.center, dtype=float).reshape(3)
+        if momentum is not None and np.any(c):
+            J = J + np.cross(c, momentum)
+        return J
+    if disc.has_far_field_dipole:
+        return angular_momentum_from_dipole(disc.far_field_dipole(shift, **vector_kwargs(disc)))
     pts, n, wts = sphere_points(disc)
     _, g = disc.evaluator(shift, **vector_kwargs(disc)).evaluate(pts, gradient=True)
     d_shift = np.transpose(g, (1, 2, 0))  # [a, i, j] = d_i N^j
@@ -93,7 +135,7 @@ def angular_momentum_surface(disc, shift, metric_at=None) -> np.ndarray:
     else:
         N = A = np.ones(len(pts))
     K = cf.extrinsic_curvature(N, A, d_shift)
-    x = pts - np.asarray(getattr(disc, "center", np.zeros(3)))
+    x = pts - np.asarray(disc.center)
     # (1/16pi) eps_ijk (x^j K^{kl} - x^k K^{jl}) n_l = (1/8pi) eps_ijk x^j K^{kl} n_l
     Kn = np.einsum("akl,al->ak", K, n)
     integrand = np.cross(x, Kn)  # eps_ijk x^j (K n)^k
@@ -117,15 +159,13 @@ def angular_momentum_at_radius(metric, disc, n_theta: int = 24, n_phi: int = 48)
     with a finite far radius.)  Under equatorial symmetry J_x = J_y = 0, under spherical
     symmetry J = 0.
     """
-    from ..physics import cf
-
     pts, n, wts = sphere_points(disc, n_theta, n_phi)
     at = metric.at(pts)
     K = cf.extrinsic_curvature(at.lapse, at.conformal_factor, at.d_shift)
     Kn = np.einsum("akl,al->ak", K, n)
     J = ((at.conformal_factor**5)[:, None] * np.cross(pts, Kn) * wts[:, None]).sum(0) \
         / (8.0 * np.pi)
-    sym = getattr(disc, "symmetry", "none")
+    sym = disc.symmetry
     if sym == "equatorial":
         J[:2] = 0.0
     elif sym == "spherical":

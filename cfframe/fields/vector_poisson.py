@@ -11,9 +11,9 @@ gradient over 3 cancels the extra term (checked symbolically in
 ``tests/test_fields_vector_poisson.py``).  All four fields decay at infinity when S does.
 
 The non-decaying product x_k W^k is never formed: ``d_i(x_k W^k) = W^i + x_k d_i W^k``.
-x is measured from the discretization's ``center`` (origin if it has none); any origin
-gives the same N.  A discretization may provide ``solve_vector_poisson(source)`` itself
-(e.g. a faster coupled solve); it is then used instead.
+x is measured from the discretization's ``center``; any origin gives the same N.  A
+discretization that declares ``has_vector_poisson`` provides ``solve_vector_poisson``
+itself (e.g. a faster coupled solve); it is then used instead.
 """
 
 from __future__ import annotations
@@ -30,11 +30,11 @@ def vector_kwargs(disc) -> dict:
     under equatorial symmetry; vectors are radial under spherical symmetry); without a
     symmetry the representation of a vector component is that of a scalar.
     """
-    return {"vector": True} if getattr(disc, "symmetry", "none") != "none" else {}
+    return {"vector": True} if disc.symmetry != "none" else {}
 
 
 def _center(disc) -> np.ndarray:
-    return np.asarray(getattr(disc, "center", np.zeros(3)), dtype=float).reshape(3)
+    return np.asarray(disc.center, dtype=float).reshape(3)
 
 
 def solve_vector_poisson(disc, source) -> np.ndarray:
@@ -52,9 +52,8 @@ def solve_vector_poisson(disc, source) -> np.ndarray:
     src = np.asarray(source, dtype=float)
     if src.ndim != 2 or src.shape[0] % 3:
         raise ValueError(f"solve_vector_poisson: source must have shape (3k, q), got {src.shape}")
-    own = getattr(disc, "solve_vector_poisson", None)
-    if callable(own):
-        return own(src)
+    if disc.has_vector_poisson:
+        return disc.solve_vector_poisson(src)
     vec = vector_kwargs(disc)
     x = disc.nodes - _center(disc)  # (q, 3)
     k = src.shape[0] // 3
@@ -76,7 +75,7 @@ def apply_vector_operator(disc, field) -> np.ndarray:
     Only for a discretization without symmetry: the derivative fields d_i N^j are neither
     scalars nor vectors under a reflection.
     """
-    if getattr(disc, "symmetry", "none") != "none":
+    if disc.symmetry != "none":
         raise NotImplementedError("apply_vector_operator: use a discretization without symmetry")
     N = np.asarray(field, dtype=float)
     dN = disc.gradient(N)  # (3, q, 3): [j, q, i] = d_i N^j

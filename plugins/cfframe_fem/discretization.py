@@ -47,6 +47,8 @@ class FEMDiscretization(Discretization):
         accurate there and a single sparse product instead of mass-matrix solves)
     """
 
+    has_far_field_dipole = True
+
     def __init__(self, ops: FEMOperators, center, symmetry: str = "none", *,
                  gradient_at_points: str = "recovered", gradient_recovery: str = "auto"):
         if sector_for_symmetry(symmetry) != ops.sector:

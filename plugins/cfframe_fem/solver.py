@@ -28,11 +28,9 @@ from typing import Any
 
 import numpy as np
 
-from cfframe.fields import CFMetric, CFWarmStart, primitives_from_metric, solve_cf
-from cfframe.fields.evaluators import ZeroEvaluator, stack_evaluators
+from cfframe.fields import CFFieldSolver, CFWarmStart, primitives_from_metric
 from cfframe.fields.options import CFIterationOptions
-from cfframe.fields.surface import angular_momentum_at_radius
-from cfframe.interfaces import FieldSolver, Layout, SolveRecord
+from cfframe.interfaces import DomainSet, Layout
 from cfframe.options import option
 
 from .discretization import FEMDiscretization
@@ -93,7 +91,7 @@ def _round_up(radius: float, step: float) -> float:
     return float(math.exp(j * g))
 
 
-class FEMSolver(FieldSolver):
+class FEMSolver(CFFieldSolver):
     """Finite-element field solver on a graded ball mesh (module docstring)."""
 
     Options = FEMOptions
@@ -102,6 +100,7 @@ class FEMSolver(FieldSolver):
     def __init__(self, options=None):
         super().__init__(options)
         self._operators: OrderedDict[tuple, FEMOperators] = OrderedDict()
+        self._start = None  # the start of the solve under way (warm_start_for -> finish)
 
     # -- meshes and operators ----------------------------------------------------------------
     @classmethod
@@ -172,8 +171,12 @@ class FEMSolver(FieldSolver):
                                  gradient_at_points=self.options.gradient_at_points,
                                  gradient_recovery=self.options.gradient_recovery)
 
-    def solve(self, sampler, eos, layout, previous=None):
-        """The core's CF iteration on :meth:`discretize`'s mesh.
+    def domain_sets(self, layout: Layout, previous=None) -> list[DomainSet]:
+        """One ball mesh about the body (one body only: ``max_bodies = 1``)."""
+        return [DomainSet(self.discretize(layout, previous), 0)]
+
+    def warm_start_for(self, sets, previous):
+        """The start of the core's CF iteration on the new mesh.
 
         When only the centre moved (same mesh), the previous node values are taken as they
         are on the translated nodes: the mesh follows the body's centre of mass, so in
@@ -185,48 +188,41 @@ class FEMSolver(FieldSolver):
         unknowns of those solves -- so their CG iterations start close (deterministic: only
         ``previous`` is used, which a checkpoint restores exactly).
 
-        The angular momentum of the solve's globals is the surface integral of
-        :func:`angular_momentum_at_radius` on the outer sphere (exact at a finite radius,
-        where Eq. 43 with N = A = 1 is not).
+        The angular momentum of the solve's globals is the core's surface integral on the
+        outer sphere (exact at a finite radius, where Eq. 43 with N = A = 1 is not).
         """
-        disc = self.discretize(layout, previous)
+        disc = sets[0].discretization
         form = self.options.formulation
         translated = _translated_warm_start(disc, previous, form)
         start = previous if translated is None else _WarmStartOnly(translated)
         seed = _previous_primitives(disc, start, form)
         if seed is not None:
             disc.seed_poisson_guess(seed[:2])
-        metric = solve_cf(disc, sampler, eos, layout=layout, previous=start,
-                          options=self.cf_options())
-        if translated is not None:
+        self._start = start
+        return start
+
+    def finish_solve(self, metric, sets):
+        """The record says when the start was the previous node values carried along."""
+        if isinstance(self._start, _WarmStartOnly):
             metric.record.details["start"] = "warm (node values carried with the mesh)"
-        if "shift" in metric.record.details and metric.record.details["shift"] == "solved":
-            metric.globals["angular_momentum_surface"] = angular_momentum_at_radius(metric, disc)
-            metric.globals["angular_momentum_surface_radius"] = disc.far_radius
+        self._start = None
         return metric
 
     # -- checkpoints ---------------------------------------------------------------------------
-    def metric_from_state(self, state):
-        """Rebuild a :class:`CFMetric` saved with ``to_state`` (same mesh, same node values:
-        the same metric)."""
-        d = state["discretization"]
+    def discretization_from_state(self, description, state):
+        """The mesh of a saved solve (None if it was made with other degree, boundary or
+        l_max options)."""
+        d = description
         o = self.options
         if int(d["degree"]) != o.degree or d["boundary"] != o.boundary \
                 or int(d["l_max"]) != o.l_max:
             return None
         spec = BallMeshSpec(float(d["inner_radius"]), float(d["outer_radius"]), int(d["cells"]),
                             float(d["radial_aspect"]), str(d["sector"]))
-        disc = FEMDiscretization(self.operators(spec), np.asarray(d["center"], dtype=float),
+        return FEMDiscretization(self.operators(spec), np.asarray(d["center"], dtype=float),
                                  str(d["symmetry"]),
                                  gradient_at_points=str(d["gradient_at_points"]),
                                  gradient_recovery=str(d["gradient_recovery"]))
-        x = np.asarray(state["values"], dtype=float)
-        vec = {"vector": True} if disc.symmetry != "none" else {}
-        shift = disc.evaluator(x[2:], **vec) if np.any(x[2:]) else ZeroEvaluator(3)
-        expansion = stack_evaluators([disc.evaluator(x[:2]), shift])
-        record = SolveRecord(**state["record"]) if "record" in state else SolveRecord()
-        return CFMetric(expansion, state["formulation"], record, state.get("globals", {}),
-                        nodes=disc.nodes, node_values=x, state=dict(state))
 
 
 def _previous_primitives(disc, previous, formulation: str):
@@ -269,9 +265,10 @@ def _translated_warm_start(disc, previous, formulation: str):
     if previous is None:
         return None
     ws = previous.warm_start()
-    state = getattr(ws, "metric", None)
-    state = getattr(state, "_state", None) if state is not None else None
-    if not isinstance(ws, CFWarmStart) or ws.formulation != formulation or not state:
+    if not isinstance(ws, CFWarmStart) or ws.formulation != formulation:
+        return None
+    state = ws.metric.to_state()
+    if not state:
         return None
     old, new = state.get("discretization", {}), disc.describe()
     if any(old.get(k) != new.get(k) for k in _SPEC_KEYS) or ws.nodes.shape != disc.nodes.shape:
@@ -289,9 +286,9 @@ def _previous_spec(previous) -> BallMeshSpec | None:
     if previous is None:
         return None
     ws = previous.warm_start()
-    metric = getattr(ws, "metric", None)
-    state = getattr(metric, "_state", None) if metric is not None else None
-    d = (state or {}).get("discretization")
+    if not isinstance(ws, CFWarmStart):
+        return None
+    d = (ws.metric.to_state() or {}).get("discretization")
     if not d or "sector" not in d or "cells" not in d:
         return None
     try:

@@ -42,9 +42,7 @@ class FlatSolver(FieldSolver):
     """Returns the flat metric; never fails."""
 
     Options = FlatOptions
-
-    def discretize(self, layout):
-        raise NotImplementedError("the flat solver has no discretization: it returns N = A = 1")
+    max_bodies = 2  # N = A = 1 whatever the matter
 
     def metric_from_state(self, state):
         return FlatMetric()

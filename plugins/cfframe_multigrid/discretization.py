@@ -62,6 +62,8 @@ class GridDiscretization(Discretization):
         radius of the far-field fit shell); None: half the box
     """
 
+    has_far_field_dipole = True
+
     def __init__(self, grid: CartesianGrid, *, order: int = 2, lmax: int = 4,
                  amg: amg_mod.AMGSettings | None = None, matter_radius: float | None = None,
                  warm_start: bool = True):

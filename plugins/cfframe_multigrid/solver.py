@@ -3,7 +3,7 @@
 :class:`MultigridSolver` covers the matter of the layout (one star, or both stars of a
 binary) with one cube of ``cells`` cells per side (a half grid z >= 0 under equatorial
 or spherical symmetry), boundary values from the multipole expansion of each source
-(:mod:`.multipole`), and runs the core's CF iteration (:func:`cfframe.fields.solve_cf`)
+(:mod:`.multipole`), and runs the core's CF iteration (:class:`cfframe.fields.CFFieldSolver`)
 on it -- by default in the (psi, N psi) formulation, whose sources are compact, so
 that the multipole boundary values are exact up to the neglected multipoles; in the
 paper's (nu, beta) variables the beta source (Eq. 15) is not compact and the finite box
@@ -33,11 +33,9 @@ from typing import Any
 import numpy as np
 
 from cfframe.errors import OptionError
-from cfframe.fields import CFMetric, CFWarmStart, solve_cf
-from cfframe.fields.evaluators import ZeroEvaluator, stack_evaluators
+from cfframe.fields import CFFieldSolver, CFMetric, CFWarmStart
 from cfframe.fields.options import CFIterationOptions
-from cfframe.fields.surface import angular_momentum_at_radius
-from cfframe.interfaces import FieldSolver, Layout, Metric, SolveRecord
+from cfframe.interfaces import DomainSet, Layout, Metric
 from cfframe.options import option
 
 from .amg import AMGSettings
@@ -112,10 +110,12 @@ def grid_from_description(d: dict[str, Any]) -> CartesianGrid:
                          int(d["cells"]), str(d["symmetry"]))
 
 
-class MultigridSolver(FieldSolver):
-    """Uniform Cartesian grid + multipole boundary values + pyamg (cross-check solver)."""
+class MultigridSolver(CFFieldSolver):
+    """Uniform Cartesian grid + multipole boundary values + pyamg (cross-check solver); one
+    grid covers every body of the layout."""
 
     Options = MultigridOptions
+    max_bodies = 2
 
     def __init__(self, options=None):
         super().__init__(options)
@@ -186,26 +186,27 @@ class MultigridSolver(FieldSolver):
         return disc
 
     # ----------------------------------------------------------------- solving
-    def solve(self, sampler, eos, layout, previous=None):
+    def domain_sets(self, layout: Layout, previous=None) -> list[DomainSet]:
+        """One grid covering every body (no split of the sources)."""
         prev_grid = self._grid_of(previous)
         if prev_grid is not None and prev_grid.cells == self.options.cells:
             disc = self.discretize(layout, prev_grid.half_width)
         else:
             disc = self.discretize(layout)
-        start = self._relocate(previous, prev_grid, disc)
-        metric = solve_cf(disc, sampler, eos, layout=layout, previous=start,
-                          options=self.cf_options())
+        return [DomainSet(disc, 0 if len(layout.bodies) == 1 else None)]
+
+    def warm_start_for(self, sets, previous):
+        """The previous metric, its warm start moved to the new grid's nodes if it moved."""
+        return self._relocate(previous, self._grid_of(previous), sets[0].discretization)
+
+    def finish_solve(self, metric, sets):
+        """Linear-cycle counts in the record; the linear solves' memory in the state."""
+        disc = sets[0].discretization
         cycles = [c for c, _ in disc.solve_log]
         metric.record.details["linear_cycles"] = {"solves": len(cycles),
                                                   "total": int(np.sum(cycles)),
                                                   "max": int(np.max(cycles)) if cycles else 0}
         disc.solve_log.clear()
-        if metric.record.details.get("shift") == "solved":
-            # Eq. (43) at the finite radius 0.9 L, exact there with the A^5 weight; the
-            # dipole fit of the shift converges only like M/L (its K grad nu tail, Eq. 18)
-            metric.globals["angular_momentum_surface"] = angular_momentum_at_radius(metric,
-                                                                                    disc)
-            metric.globals["angular_momentum_surface_radius"] = disc.far_radius
         return self._with_memory(metric, disc)
 
     @staticmethod
@@ -245,9 +246,10 @@ class MultigridSolver(FieldSolver):
         return _RelocatedStart(previous, CFWarmStart(ws.formulation, np.asarray(disc.nodes),
                                                      vals, previous))
 
-    def metric_from_state(self, state):
-        """Rebuild a :class:`CFMetric` saved with ``to_state`` (same nodes, same values)."""
-        d = state["discretization"]
+    def discretization_from_state(self, description, state):
+        """The grid of a saved solve, with its linear solves' memory restored (the next
+        solve on this grid continues from it)."""
+        d = description
         grid = grid_from_description(d)
         o = self.options
         mr = float(d.get("matter_radius", -1.0))
@@ -258,11 +260,5 @@ class MultigridSolver(FieldSolver):
             if key.startswith("memory_"):
                 _, k, kind = key.split("_")
                 disc.memory[(int(k), kind == "vector")] = np.asarray(vals, dtype=float)
-        self._disc = disc  # the next solve on this grid continues from its memory
-        x = np.asarray(state["values"], dtype=float)
-        vec = {"vector": True} if grid.half else {}
-        shift = disc.evaluator(x[2:], **vec) if np.any(x[2:]) else ZeroEvaluator(3)
-        expansion = stack_evaluators([disc.evaluator(x[:2]), shift])
-        record = SolveRecord(**state["record"]) if "record" in state else SolveRecord()
-        return CFMetric(expansion, state["formulation"], record, state.get("globals", {}),
-                        nodes=disc.nodes, node_values=x, state=dict(state))
+        self._disc = disc
+        return disc

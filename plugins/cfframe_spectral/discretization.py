@@ -45,6 +45,8 @@ class SpectralDiscretization(Discretization):
     symmetry : "none", "equatorial" or "spherical"
     """
 
+    has_far_field_dipole = True
+
     far_radius = np.inf
 
     def __init__(self, center, nucleus_radius: float, *, n_r: int = 17, n_theta: int = 13,
@@ -150,7 +152,10 @@ class SpectralDiscretization(Discretization):
                 continue
             f00 = self._analyse(val[rows], par)[ext, :, 0].T  # column 0 is (l, m) = (0, 0)
             at_inf = f00 @ ops.at_infinity
-            scale_f = np.abs(f00).max(axis=1)
+            # relative to the whole batch (a vector's largest component): a monopole or
+            # component that vanishes by symmetry (N^x, N^z of a rotating star) is
+            # round-off, not a field that fails to decay
+            scale_f = np.maximum(np.abs(f00).max(axis=1), np.abs(val).max())
             if np.any(np.abs(at_inf) > 1e-6 * np.maximum(scale_f, 1e-300)):
                 i = int(np.flatnonzero(np.abs(at_inf) > 1e-6 * scale_f)[0])
                 raise ValueError(f"spectral far_field: field row {i} does not vanish at "

@@ -1,10 +1,11 @@
 """Field solver ``spectral``: multidomain spectral solution of the CF equations (LORENE-like).
 
 :class:`SpectralSolver` builds a :class:`~.discretization.SpectralDiscretization` around
-the body of the layout every step -- centred on its centre of mass, the nucleus boundary
+each body of the layout every step -- centred on its centre of mass, the nucleus boundary
 at its surface radius, the first shell out to twice that radius (paper Sec. III A), a
-compactified domain to infinity -- and runs the core's CF iteration
-(:func:`cfframe.fields.solve_cf`) on it.  Operators are cached per resolution and shell
+compactified domain to infinity -- and the core's CF iteration
+(:class:`cfframe.fields.CFFieldSolver`) runs over these domain sets: one for a star, two
+for a binary, each field the sum of the sets' parts.  Operators are cached per resolution and shell
 ratios, so re-centring and rescaling every step costs nothing.
 """
 
@@ -15,10 +16,9 @@ from typing import Any
 
 import numpy as np
 
-from cfframe.fields import CFMetric, solve_cf
-from cfframe.fields.evaluators import ZeroEvaluator, stack_evaluators
+from cfframe.fields import CFFieldSolver
 from cfframe.fields.options import CFIterationOptions
-from cfframe.interfaces import FieldSolver, Layout, SolveRecord
+from cfframe.interfaces import DomainSet, Layout
 from cfframe.options import option
 
 from .discretization import SpectralDiscretization
@@ -52,10 +52,12 @@ class SpectralOptions(CFIterationOptions):
                               f"> 1 and increasing")
 
 
-class SpectralSolver(FieldSolver):
-    """Multidomain spectral field solver (nucleus + shells + compactified domain)."""
+class SpectralSolver(CFFieldSolver):
+    """Multidomain spectral field solver (nucleus + shells + compactified domain), one
+    domain set per body."""
 
     Options = SpectralOptions
+    max_bodies = 2
 
     @classmethod
     def resolution_ladder(cls) -> dict[str, dict[str, Any]]:
@@ -67,11 +69,8 @@ class SpectralSolver(FieldSolver):
     def _symmetry(self, layout: Layout) -> str:
         return layout.symmetry if self.options.symmetry == "layout" else self.options.symmetry
 
-    def discretize(self, layout: Layout) -> SpectralDiscretization:
-        if len(layout.bodies) != 1:
-            raise NotImplementedError("spectral: binary layouts (two domain sets, paper "
-                                      "Sec. II B) are not implemented yet")
-        body = layout.bodies[0]
+    def discretize_body(self, body, symmetry: str) -> SpectralDiscretization:
+        """The domain set of one body: nucleus at its surface (or support) radius."""
         radius = body.surface_radius if self.options.nucleus_boundary == "surface" \
             else body.support_radius
         radius *= self.options.nucleus_factor
@@ -81,28 +80,18 @@ class SpectralSolver(FieldSolver):
         o = self.options
         return SpectralDiscretization(body.center, radius, n_r=o.n_r, n_theta=o.n_theta,
                                       n_phi=o.n_phi, shell_factors=o.shell_factors,
-                                      symmetry=self._symmetry(layout))
+                                      symmetry=symmetry)
 
-    def solve(self, sampler, eos, layout, previous=None):
-        return solve_cf(self.discretize(layout), sampler, eos, layout=layout,
-                        previous=previous, options=self.cf_options())
+    def domain_sets(self, layout: Layout, previous=None) -> list[DomainSet]:
+        """One domain set per body, centred on it (a binary: two, paper Sec. II B)."""
+        symmetry = self._symmetry(layout)
+        return [DomainSet(self.discretize_body(body, symmetry), i)
+                for i, body in enumerate(layout.bodies)]
 
-    def metric_from_state(self, state):
-        """Rebuild a :class:`CFMetric` saved with ``to_state`` (exactly: same nodes and
-        node values give the same coefficients)."""
-        d = state["discretization"]
-        disc = SpectralDiscretization(np.asarray(d["center"], dtype=float),
+    def discretization_from_state(self, description, state):
+        d = description
+        return SpectralDiscretization(np.asarray(d["center"], dtype=float),
                                       float(d["nucleus_radius"]), n_r=d["n_r"],
                                       n_theta=d["n_theta"], n_phi=d["n_phi"],
                                       shell_factors=tuple(float(f) for f in d["shell_factors"]),
                                       symmetry=d["symmetry"])
-        if not np.array_equal(disc.nodes, np.asarray(state["nodes"])):
-            raise ValueError("spectral metric_from_state: the rebuilt nodes differ from the "
-                             "saved ones (state from another version?)")
-        x = np.asarray(state["values"], dtype=float)
-        vec = {"vector": True} if disc.symmetry != "none" else {}
-        shift = disc.evaluator(x[2:], **vec) if np.any(x[2:]) else ZeroEvaluator(3)
-        expansion = stack_evaluators([disc.evaluator(x[:2]), shift])
-        record = SolveRecord(**state["record"]) if "record" in state else SolveRecord()
-        return CFMetric(expansion, state["formulation"], record, state.get("globals", {}),
-                        nodes=disc.nodes, node_values=x, state=dict(state))

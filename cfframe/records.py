@@ -1,0 +1,238 @@
+"""The records the seams exchange: plain data, no behaviour beyond validation.
+
+The contracts that produce and consume them are in :mod:`cfframe.interfaces` (which
+re-exports every name here, so ``from cfframe.interfaces import Layout`` keeps working).
+Conventions (units, shapes, index order) are those of :mod:`cfframe.interfaces`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+__all__ = [
+    "EOSState",
+    "ParticleState",
+    "MatterSample",
+    "MatterSampler",
+    "Body",
+    "Layout",
+    "DomainSet",
+    "MetricAtPoints",
+    "SolveRecord",
+    "BackReactionResult",
+]
+
+
+# ----------------------------------------------------------------------------------------
+# Equation of state
+# ----------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class EOSState:
+    """Thermodynamic state at a set of points (all arrays of one shape).
+
+    pressure : P
+    eps : specific internal energy epsilon
+    enthalpy : specific enthalpy h = 1 + eps + P/rho (paper Eq. 11)
+    cs2 : squared sound speed (dP/de at fixed entropy, e = rho (1 + eps)), in units of c^2
+    """
+
+    pressure: np.ndarray
+    eps: np.ndarray
+    enthalpy: np.ndarray
+    cs2: np.ndarray
+
+
+
+# ----------------------------------------------------------------------------------------
+# Particles and matter sampling
+# ----------------------------------------------------------------------------------------
+@dataclass
+class ParticleState:
+    """The evolved particle data (what a snapshot or checkpoint stores).
+
+    ids : (n,) int64, stable across the run whatever order particles are stored in
+    positions : (n, 3) x^i
+    u_tilde : (n, 3) specific momentum u~_i = h u_i (Eq. 10); at half steps in the leapfrog
+    masses : (n,) rest masses m_a (conserved)
+    smoothing_length : (n,) h_a (kernel support 2 h_a)
+    entropy : (n,) EOS entropy label s (k for a polytrope)
+    """
+
+    ids: np.ndarray
+    positions: np.ndarray
+    u_tilde: np.ndarray
+    masses: np.ndarray
+    smoothing_length: np.ndarray
+    entropy: np.ndarray
+
+    def __post_init__(self):
+        self.ids = np.ascontiguousarray(self.ids, dtype=np.int64)
+        self.positions = np.ascontiguousarray(self.positions, dtype=float).reshape(-1, 3)
+        self.u_tilde = np.ascontiguousarray(self.u_tilde, dtype=float).reshape(-1, 3)
+        for name in ("masses", "smoothing_length", "entropy"):
+            setattr(self, name, np.ascontiguousarray(getattr(self, name), dtype=float).ravel())
+        n = len(self.ids)
+        for name in ("positions", "u_tilde", "masses", "smoothing_length", "entropy"):
+            if len(getattr(self, name)) != n:
+                raise ValueError(f"ParticleState.{name} has {len(getattr(self, name))} rows, "
+                                 f"ids has {n}")
+
+    @property
+    def n(self) -> int:
+        return len(self.ids)
+
+    def copy(self) -> ParticleState:
+        return ParticleState(*(np.array(getattr(self, f.name), copy=True)
+                               for f in dataclasses.fields(self)))
+
+    def sorted_by_id(self) -> ParticleState:
+        order = np.argsort(self.ids, kind="stable")
+        return ParticleState(*(getattr(self, f.name)[order] for f in dataclasses.fields(self)))
+
+
+@dataclass(frozen=True)
+class MatterSample:
+    """Matter at a set of points, as the field sources need it (DESIGN.md, Decisions).
+
+    rho_star : (m,) rest-mass density rho_* (Eq. 8 evaluated at the points)
+    entropy : (m,) mass-weighted entropy label (sum m s W / sum m W; any value where
+        rho_star = 0)
+    u_tilde : (m, 3) density-weighted specific momentum (sum m u~ W / sum m W; zero where
+        rho_star = 0)
+    """
+
+    rho_star: np.ndarray
+    entropy: np.ndarray
+    u_tilde: np.ndarray
+
+
+#: ``sampler(points (m,3), weights (n,) or None) -> MatterSample``; ``weights`` are the
+#: optional per-particle weights f_a of a binary's star split (paper Eqs. 62-64).
+MatterSampler = Callable[[np.ndarray, "np.ndarray | None"], MatterSample]
+
+
+# ----------------------------------------------------------------------------------------
+# Where the bodies are, and the domain sets of a field solve
+# ----------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Body:
+    """One body of a layout: centre, the radius of its matter, and its particle weights.
+
+    center : (3,) centre of mass of the body
+    surface_radius : radius of the sphere (from ``center``) enclosing the particles whose
+        density exceeds the layout's density cut (the spectral nucleus boundary)
+    support_radius : radius enclosing the full kernel support of every particle of the body
+    axes : (3,) ellipsoid semi-axes (a, b, c) of the body in its own frame (Eqs. 30-38);
+        equal to ``surface_radius`` for a sphere
+    angle : tidal-lag angle Phi_q of the ellipsoid in the rotated frame (Eq. 30)
+    weights : (n,) per-particle weights f_a for this body's sources, or None (all 1)
+    """
+
+    center: np.ndarray
+    surface_radius: float
+    support_radius: float
+    axes: np.ndarray | None = None
+    angle: float = 0.0
+    weights: np.ndarray | None = None
+
+
+@dataclass(frozen=True)
+class Layout:
+    """Where the matter is this step, computed from the particles (cfframe/layout.py).
+
+    bodies : one :class:`Body` for a single star, two for a binary
+    symmetry : "none", "equatorial" (z -> -z) or "spherical" (l = 0 only)
+    frame_angle : rotation angle phi' of the binary frame (Eq. 25), 0 for one body
+    frame_center : (3,) origin of the rotated frame (Eq. 26)
+    """
+
+    bodies: tuple[Body, ...]
+    symmetry: str = "none"
+    frame_angle: float = 0.0
+    frame_center: np.ndarray = field(default_factory=lambda: np.zeros(3))
+
+    @property
+    def kind(self) -> str:
+        return "single" if len(self.bodies) == 1 else "binary"
+
+
+@dataclass(frozen=True)
+class DomainSet:
+    """One domain set of a field solve: a discretization and the matter it carries.
+
+    The core CF iteration (:func:`cfframe.fields.solve_cf`) runs over a list of domain
+    sets.  Every field is the sum of the sets' expansions ("auto" parts); each set solves
+    its own part from its share of the sources, and reads the other sets' parts at its
+    nodes ("comp" parts).  A single star, or a grid or mesh covering every body, is a list
+    of one set.
+
+    discretization : the :class:`cfframe.interfaces.Discretization` of this set
+    body : index into ``Layout.bodies`` of the body whose matter this set carries (its
+        particle weights ``Body.weights`` select it), or None for all the matter
+    """
+
+    discretization: Any
+    body: int | None = None
+
+
+# ----------------------------------------------------------------------------------------
+# Field-solve results
+# ----------------------------------------------------------------------------------------
+@dataclass
+class MetricAtPoints:
+    """The CF metric and its first derivatives at ``m`` points.
+
+    lapse : (m,) N;  d_lapse : (m, 3) d_i N
+    conformal_factor : (m,) A;  d_conformal_factor : (m, 3) d_i A
+    shift : (m, 3) N^i;  d_shift : (m, 3, 3) with ``d_shift[a, i, j] = d_i N^j``
+    """
+
+    lapse: np.ndarray
+    conformal_factor: np.ndarray
+    shift: np.ndarray
+    d_lapse: np.ndarray
+    d_conformal_factor: np.ndarray
+    d_shift: np.ndarray
+
+    @classmethod
+    def flat(cls, m: int) -> MetricAtPoints:
+        """Minkowski space at ``m`` points: N = A = 1, no shift."""
+        return cls(np.ones(m), np.ones(m), np.zeros((m, 3)), np.zeros((m, 3)),
+                   np.zeros((m, 3)), np.zeros((m, 3, 3)))
+
+    def take(self, index) -> MetricAtPoints:
+        return MetricAtPoints(*(getattr(self, f.name)[index] for f in dataclasses.fields(self)))
+
+
+@dataclass
+class SolveRecord:
+    """What a field solve did: iterations, residuals, convergence, timing, method."""
+
+    iterations: int = 0
+    residual_history: list[float] = field(default_factory=list)
+    converged: bool = True
+    wall_time: float = 0.0
+    formulation: str = ""
+    acceleration: str = ""
+    details: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def residual(self) -> float:
+        return self.residual_history[-1] if self.residual_history else 0.0
+
+
+
+# ----------------------------------------------------------------------------------------
+# Back-reaction
+# ----------------------------------------------------------------------------------------
+@dataclass
+class BackReactionResult:
+    """An extra acceleration ``(n, 3)`` and the quantities it used (recorded each step)."""
+
+    acceleration: np.ndarray
+    record: dict[str, Any] = field(default_factory=dict)
