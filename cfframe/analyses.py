@@ -7,6 +7,9 @@
 * ``dust_collapse`` (runs DC5, DC10, DC50, Sec. IV B, Figs. 5-6): Lagrangian tracer radii
   and N, A at the particles against the exact Oppenheimer-Snyder collapse in maximal
   slicing (see :mod:`cfframe.exact.oppenheimer_snyder`).
+
+Both are registered by name in cfframe's ``pyproject.toml`` (entry-point group
+``cfframe.analyses``), as a third-party analysis would be.
 """
 
 from __future__ import annotations
@@ -17,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from .analysis import Analysis, register_analysis
+from .analysis import Analysis
 from .options import option
 
 __all__ = ["TOVStarAnalysis", "fit_oscillation_period", "relative_errors"]
@@ -85,7 +88,6 @@ class TOVStarOptions:
     fit_skip: float = option(0.0, "ignore t < fit_skip in the period fit", min=0.0)
 
 
-@register_analysis("tov_star")
 class TOVStarAnalysis(Analysis):
     """OV-star runs: fields at particles vs exact, rho_*max(t), oscillation period."""
 
@@ -212,7 +214,6 @@ class DustCollapseOptions:
                               min_inclusive=False)
 
 
-@register_analysis("dust_collapse")
 class DustCollapseAnalysis(Analysis):
     """Dust-cloud collapse against the exact Oppenheimer-Snyder solution in maximal slicing.
 

@@ -4,17 +4,33 @@ An analysis is named in a scene's ``[analysis]`` table (``kind = "..."``) and fo
 run: ``start(run)``, ``step(run, step)`` every step, ``finish(run) -> dict`` at the end,
 writing its figures (PNG) into the run directory and returning its headline numbers, which
 the run prints and stores in ``analysis.json``.
+
+An analysis is a subclass of :class:`Analysis` (with a frozen ``Options`` dataclass for the
+rest of the ``[analysis]`` table) registered under its ``kind`` in the entry-point group
+``cfframe.analyses``::
+
+    [project.entry-points."cfframe.analyses"]
+    my_comparison = "my_package.analysis:MyComparison"
+
+The built-ins (:mod:`cfframe.analyses`: ``tov_star``, ``dust_collapse``) are registered in
+cfframe's own ``pyproject.toml`` the same way; discovery and listing are
+:mod:`cfframe.registry`'s (kind ``"analysis"``).  :func:`register_analysis` adds one in
+this process only (tests); it shadows an installed entry point of the same name.
 """
 
 from __future__ import annotations
 
-import importlib
 from dataclasses import dataclass
 from typing import Any
 
-__all__ = ["Analysis", "register_analysis", "analyses"]
+from .errors import PluginNotFoundError
 
-_BUILTIN_MODULES = ("cfframe.analyses",)
+__all__ = ["Analysis", "GROUP", "register_analysis", "analysis_kinds", "get_analysis",
+           "analyses"]
+
+#: the entry-point group of scene analyses
+GROUP = "cfframe.analyses"
+_KIND = "analysis"
 _REGISTRY: dict[str, type] = {}
 
 
@@ -50,6 +66,8 @@ class Analysis:
 
 
 def register_analysis(name: str):
+    """Class decorator registering an :class:`Analysis` as ``name`` in this process only."""
+
     def deco(cls):
         _REGISTRY[name] = cls
         return cls
@@ -57,11 +75,35 @@ def register_analysis(name: str):
     return deco
 
 
+def analysis_kinds() -> list[str]:
+    """Names of every analysis (installed entry points and in-process ones), sorted."""
+    from . import registry
+
+    return sorted(set(registry.available(_KIND)) | set(_REGISTRY))
+
+
+def get_analysis(name: str) -> type[Analysis]:
+    """The :class:`Analysis` subclass a scene names ``kind = name``.
+
+    Raises :class:`~cfframe.errors.PluginNotFoundError` (one line, the valid kinds) for an
+    unknown name, :class:`TypeError` if the entry point is not an Analysis subclass.
+    """
+    from . import registry
+
+    if name in _REGISTRY:
+        return _REGISTRY[name]
+    available = analysis_kinds()
+    if name not in available:
+        raise PluginNotFoundError(f"[analysis] kind = {name!r}: unknown; valid kinds: "
+                                  f"{', '.join(available) or '(none)'}")
+    cls = registry.load_object(_KIND, name)
+    if not (isinstance(cls, type) and issubclass(cls, Analysis)):
+        value = next(i.value for i in registry.plugin_info(_KIND) if i.name == name)
+        raise TypeError(f"entry point {GROUP}:{name} -> {value} is not an "
+                        "cfframe.analysis.Analysis subclass")
+    return cls
+
+
 def analyses() -> dict[str, type]:
-    for mod in _BUILTIN_MODULES:
-        try:
-            importlib.import_module(mod)
-        except ModuleNotFoundError as exc:
-            if exc.name != mod:
-                raise
-    return dict(_REGISTRY)
+    """Every analysis, loaded (imports every analysis plugin: for listings)."""
+    return {name: get_analysis(name) for name in analysis_kinds()}

@@ -152,12 +152,13 @@ def _tov(solver):
 
 def _tov_sph(solver, particles: int = 4000):
     from .initial_data.builders import TOVOptions, build_tov
+    from .initial_data.registry import SceneComponents
     from .options import build_options
 
     star = _ov_star()
-    init = build_tov(build_options(TOVOptions, {"particles": particles}), star.eos,
-                     "spherical")
     hydro = _make_sph()
+    init = build_tov(build_options(TOVOptions, {"particles": particles}),
+                     SceneComponents(eos=star.eos, hydro=hydro, symmetry="spherical"))
     hydro.initialize(init.state, init.eos, "spherical")
     hydro.prepare(init.metric(np.array(hydro.positions)))
     from .layout import compute_layout

@@ -29,7 +29,7 @@ from typing import Any
 
 import numpy as np
 
-from . import __version__, registry
+from . import registry
 from .diagnostics import core_diagnostics
 from .errors import FieldSolveError, NonFiniteError, ParticleError, SceneError
 from .interfaces import Metric, MetricAtPoints, ParticleState
@@ -37,9 +37,11 @@ from .io.checkpoint import read_checkpoint, write_checkpoint
 from .io.snapshots import snapshot_name, write_snapshot
 from .io.timeseries import TimeSeries
 from .layout import compute_layout
+from .numerics.threads import blas_threads, numba_threads
 from .options import options_to_dict
 from .scene import Scene
 from .units import Units
+from .version import __version__
 
 __all__ = ["Run", "StepInfo", "run"]
 
@@ -165,9 +167,9 @@ class Run:
         self.backreaction = sc.backreaction.create()
         self.analysis = None
         if sc.analysis is not None:
-            from .analysis import analyses
+            from .analysis import get_analysis
 
-            self.analysis = analyses()[sc.analysis.kind](sc.analysis.options)
+            self.analysis = get_analysis(sc.analysis.kind)(sc.analysis.options)
 
     def setup(self) -> None:
         """Build the components and the initial state (or load the checkpoint)."""
@@ -179,10 +181,12 @@ class Run:
             self._load_checkpoint(ckpt)
             return
         # bad input must be found before anything is written
-        from .initial_data.registry import builders
+        from .initial_data.registry import SceneComponents, get
 
-        builder = builders()[self.scene.initial_data.kind]
-        init = builder.build(self.scene.initial_data.options, self.eos, self.symmetry)
+        builder = get(self.scene.initial_data.kind)
+        init = builder.build(self.scene.initial_data.options, SceneComponents(
+            eos=self.eos, hydro=self.hydro, symmetry=self.symmetry,
+            field_solver=self.solver, backreaction=self.backreaction))
         if init.eos is not None:
             self.eos = init.eos
         self.initial_info = dict(init.info)
@@ -399,11 +403,9 @@ class Run:
     # ---------------------------------------------------------------- the loop
     def execute(self) -> int:
         """Run to the end; returns the exit status (0, 3 field solve failed, 4 non-finite)."""
-        from threadpoolctl import threadpool_limits
-
         self.setup()
         threads = self.scene.run.threads
-        with threadpool_limits(limits=threads, user_api="blas"), _numba_threads(threads):
+        with blas_threads(threads), numba_threads(threads):
             self.pm.hook.cfframe_run_start(run=self)
             status = 0
             try:
@@ -481,21 +483,6 @@ def _jsonable(x):
     from .io.provenance import jsonable
 
     return jsonable(x)
-
-
-@contextlib.contextmanager
-def _numba_threads(n: int):
-    try:
-        import numba
-    except ImportError:  # pragma: no cover - numba is a dependency
-        yield
-        return
-    old = numba.get_num_threads()
-    numba.set_num_threads(max(1, min(n, numba.config.NUMBA_NUM_THREADS)))
-    try:
-        yield
-    finally:
-        numba.set_num_threads(old)
 
 
 def _ids(hydro):

@@ -3,6 +3,13 @@
 Components are chosen by the name of an entry point in one of four groups (as xarray picks
 a backend by ``engine=``); the name is exactly what a scene writes.  Built-ins are found
 through the same entry points as third-party packages (``pyproject.toml``).
+
+Two further groups hold the extensions a scene names by ``kind`` rather than by ``name``:
+initial-data builders (``cfframe.initial_data``, ``[initial_data] kind = "tov"``; see
+:mod:`cfframe.initial_data.registry`) and scene analyses (``cfframe.analyses``,
+``[analysis] kind = "tov_star"``; see :mod:`cfframe.analysis`).  They are discovered,
+listed and loaded by the same code (:func:`available`, :func:`plugin_info`,
+:func:`load_object`); their own modules check what they load.
 """
 
 from __future__ import annotations
@@ -18,8 +25,8 @@ from .errors import OptionError, PluginNotFoundError
 from .interfaces import BackReaction, Component, EquationOfState, FieldSolver, HydroScheme
 from .options import build_options
 
-__all__ = ["GROUPS", "KIND_CLASSES", "PluginInfo", "available", "plugin_info", "load",
-           "create", "plugin_manager", "reset_caches"]
+__all__ = ["GROUPS", "KIND_CLASSES", "EXTENSION_KINDS", "PluginInfo", "available",
+           "plugin_info", "load", "load_object", "create", "plugin_manager", "reset_caches"]
 
 #: kind -> entry-point group
 GROUPS: dict[str, str] = {
@@ -27,7 +34,13 @@ GROUPS: dict[str, str] = {
     "hydro": "cfframe.hydro",
     "field_solver": "cfframe.field_solvers",
     "backreaction": "cfframe.backreaction",
+    "initial_data": "cfframe.initial_data",
+    "analysis": "cfframe.analyses",
 }
+#: kinds that are not components (no ``Options``-configured class of a seam): loaded with
+#: :func:`load_object` and checked by :mod:`cfframe.initial_data.registry` /
+#: :mod:`cfframe.analysis`
+EXTENSION_KINDS = ("initial_data", "analysis")
 KIND_CLASSES: dict[str, type] = {
     "eos": EquationOfState,
     "hydro": HydroScheme,
@@ -69,6 +82,7 @@ def reset_caches() -> None:
     """Forget discovered entry points (after installing a plugin at run time, in tests)."""
     _entry_points.cache_clear()
     load.cache_clear()
+    load_object.cache_clear()
     _plugin_manager.cache_clear()
 
 
@@ -92,14 +106,25 @@ def plugin_info(kind: str | None = None) -> list[PluginInfo]:
 
 
 @functools.cache
-def load(kind: str, name: str) -> type[Component]:
-    """The component class registered as ``name`` in ``kind``'s group."""
-    group = GROUPS[_check_kind(kind)]
-    eps = _entry_points(group)
+def load_object(kind: str, name: str) -> Any:
+    """The object the entry point ``name`` in ``kind``'s group points to (not checked:
+    :func:`load` checks components, the extension kinds' modules check theirs)."""
+    eps = _entry_points(GROUPS[_check_kind(kind)])
     if name not in eps:
         installed = ", ".join(sorted(eps)) or "(none installed)"
         raise PluginNotFoundError(f"unknown {kind} {name!r}; installed: {installed}")
-    cls = eps[name].load()
+    return eps[name].load()
+
+
+@functools.cache
+def load(kind: str, name: str) -> type[Component]:
+    """The component class registered as ``name`` in ``kind``'s group."""
+    if kind in EXTENSION_KINDS:
+        raise OptionError(f"{kind!r} is not a component kind (use load_object); component "
+                          f"kinds: {', '.join(KIND_CLASSES)}")
+    group = GROUPS[_check_kind(kind)]
+    eps = _entry_points(group)
+    cls = load_object(kind, name)
     base = KIND_CLASSES[kind]
     if not (isinstance(cls, type) and issubclass(cls, base)):
         raise TypeError(f"entry point {group}:{name} -> {eps[name].value} is not a "

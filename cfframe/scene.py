@@ -306,9 +306,9 @@ def _component(section: str, kind: str, table: dict | None) -> ComponentSpec:
 
 
 def _initial_data(table: dict | None) -> InitialDataSpec:
-    from .initial_data.registry import builders
+    from .initial_data import registry as initial_data
 
-    available = builders()
+    available = initial_data.kinds()
     if table is None:
         raise SceneError("missing section [initial_data] (needs kind = one of: "
                          f"{', '.join(sorted(available))})")
@@ -320,22 +320,23 @@ def _initial_data(table: dict | None) -> InitialDataSpec:
     if kind not in available:
         raise SceneError(f"[initial_data] kind = {kind!r}: unknown; valid kinds: "
                          f"{', '.join(sorted(available))}")
-    options = build_options(available[kind].Options, table, where="initial_data")
+    options = build_options(initial_data.get(kind).Options, table, where="initial_data")
     return InitialDataSpec(kind, options)
 
 
 def _analysis(table: dict | None) -> AnalysisSpec | None:
     if table is None:
         return None
-    from .analysis import analyses
+    from .analysis import analysis_kinds, get_analysis
 
-    available = analyses()
+    available = analysis_kinds()
     table = dict(table)
     kind = table.pop("kind", None)
     if kind is None or kind not in available:
         raise SceneError(f"[analysis] kind = {kind!r}: unknown; valid kinds: "
-                         f"{', '.join(sorted(available)) or '(none)'}")
-    return AnalysisSpec(kind, build_options(available[kind].Options, table, where="analysis"))
+                         f"{', '.join(available) or '(none)'}")
+    return AnalysisSpec(kind, build_options(get_analysis(kind).Options, table,
+                                            where="analysis"))
 
 
 # ----------------------------------------------------------------------------------------

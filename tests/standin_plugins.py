@@ -118,10 +118,11 @@ class CloudOptions:
     seed: int = option(7, "random seed")
 
 
-def build_cloud(options, eos, symmetry):
+def build_cloud(options, components):
     """A random cloud of particles at rest (stand-in initial data)."""
     from cfframe.initial_data.registry import InitialData
 
+    eos, symmetry = components.eos, components.symmetry
     rng = np.random.default_rng(options.seed)  # fixed seed: reproducible test data
     n = options.particles
     x = rng.uniform(-options.radius, options.radius, (n, 3))

@@ -6,10 +6,14 @@ import math
 
 import numpy as np
 import pytest
+from cfframe_sph import SPH
 from cfframe_sph.density import density
 from scipy.spatial import cKDTree
 
 from cfframe.initial_data.lattice import build_lattice, hcp_number_density, hcp_periodic, hcp_points
+
+#: the scheme whose density the lattice masses are fitted to (passed by a builder in a run)
+HYDRO = SPH()
 
 
 def n1_polytrope(x, radius=1.0, centre=(0.0, 0.0, 0.0)):
@@ -42,8 +46,8 @@ def test_hcp_geometry():
 
 @pytest.mark.parametrize("symmetry", ["none", "equatorial"])
 def test_mass_iteration_reaches_quarter_percent_1e4(symmetry):
-    res = build_lattice(n1_polytrope, radius=1.0, n_particles=10000, symmetry=symmetry,
-                        n_neighbours=50)
+    res = build_lattice(n1_polytrope, hydro=HYDRO, radius=1.0, n_particles=10000,
+                        symmetry=symmetry, n_neighbours=50)
     print(f"{symmetry}: {res.state.n} particles ({res.removed} sites dropped), "
           f"{res.iterations} iterations, max deviation {res.max_deviation:.3e} rho_c, "
           f"{res.wall_time:.1f} s")
@@ -71,7 +75,7 @@ def test_any_target_two_stars_fields_and_labels():
     def spin(x):
         return 0.1 * np.stack([-x[:, 1], x[:, 0], np.zeros(len(x))], axis=1)
 
-    res = build_lattice(target, bounds=([-2.6, -1.1, 0.0], [2.6, 1.1, 1.1]),
+    res = build_lattice(target, hydro=HYDRO, bounds=([-2.6, -1.1, 0.0], [2.6, 1.1, 1.1]),
                         n_particles=6000, symmetry="equatorial", n_neighbours=50,
                         u_tilde=spin, entropy=lambda x: 1.0 + (x[:, 0] > 0))
     assert res.converged
@@ -82,8 +86,8 @@ def test_any_target_two_stars_fields_and_labels():
 
 
 def test_adapted_smoothing_lengths_reach_n_neighbours():
-    res = build_lattice(n1_polytrope, radius=1.0, n_particles=4000, n_neighbours=50,
-                        adapt_smoothing=True)
+    res = build_lattice(n1_polytrope, hydro=HYDRO, radius=1.0, n_particles=4000,
+                        n_neighbours=50, adapt_smoothing=True)
     st = res.state
     _, _, smooth = density(st.positions, st.smoothing_length, 1.0)
     assert np.max(np.abs(smooth / 50 - 1)) < 1e-6
@@ -93,19 +97,19 @@ def test_adapted_smoothing_lengths_reach_n_neighbours():
 
 def test_failure_is_reported():
     with pytest.raises(RuntimeError, match="mass iteration reached"):
-        build_lattice(n1_polytrope, radius=1.0, n_particles=3000, tolerance=1e-6,
-                      max_iterations=3)
-    res = build_lattice(n1_polytrope, radius=1.0, n_particles=3000, tolerance=1e-6,
-                        max_iterations=3, raise_on_failure=False)
+        build_lattice(n1_polytrope, hydro=HYDRO, radius=1.0, n_particles=3000,
+                      tolerance=1e-6, max_iterations=3)
+    res = build_lattice(n1_polytrope, hydro=HYDRO, radius=1.0, n_particles=3000,
+                        tolerance=1e-6, max_iterations=3, raise_on_failure=False)
     assert not res.converged and res.iterations == 3 and len(res.history) >= 4
     with pytest.raises(ValueError, match="not positive at any site"):
-        build_lattice(lambda x: np.zeros(len(x)), radius=1.0, spacing=0.2)
+        build_lattice(lambda x: np.zeros(len(x)), hydro=HYDRO, radius=1.0, spacing=0.2)
 
 
 @pytest.mark.slow
 def test_mass_iteration_reaches_quarter_percent_1e5():
-    res = build_lattice(n1_polytrope, radius=1.0, n_particles=100000, symmetry="equatorial",
-                        n_neighbours=50)
+    res = build_lattice(n1_polytrope, hydro=HYDRO, radius=1.0, n_particles=100000,
+                        symmetry="equatorial", n_neighbours=50)
     print(f"1e5: {res.state.n} particles, {res.iterations} iterations, max deviation "
           f"{res.max_deviation:.3e}, {res.wall_time:.1f} s")
     assert res.converged and res.max_deviation < 0.0025

@@ -22,11 +22,11 @@ from cfframe.layout import single_body  # noqa: E402
 def _sph_star(n, symmetry):
     eos = Polytrope(PolytropeOptions(gamma=2.0, k=100.0))
     star = tov.solve(eos, central_density=1.28e-3)
-    lat = lattice.build_lattice(
-        lambda p: star.profile(np.linalg.norm(p, axis=1))["rho_star"], radius=star.radius,
-        n_particles=n, symmetry=symmetry, entropy=100.0, max_iterations=100,
-        raise_on_failure=False)
     sph = sph_scheme.SPH(sph_scheme.SPH.Options())
+    lat = lattice.build_lattice(
+        lambda p: star.profile(np.linalg.norm(p, axis=1))["rho_star"], hydro=sph,
+        radius=star.radius, n_particles=n, symmetry=symmetry, entropy=100.0,
+        max_iterations=100, raise_on_failure=False)
     sph.initialize(lat.state, eos, symmetry)
     x = sph.positions
     p = star.profile(np.linalg.norm(x, axis=1))

@@ -29,12 +29,12 @@ def run_star(n_particles, t_end, symmetry="equatorial", n_neighbours=50.0):
     def target(x):
         return star.profile(np.linalg.norm(x, axis=1))["rho_star"]
 
-    lat = build_lattice(target, radius=star.radius, n_particles=n_particles,
+    sph = SPH(SPH.Options(n_neighbours=n_neighbours))
+    lat = build_lattice(target, hydro=sph, radius=star.radius, n_particles=n_particles,
                         symmetry=symmetry, n_neighbours=n_neighbours,
                         entropy=eos.reference_entropy, adapt_smoothing=True)
     metric = spherical_metric(star.profile)
     centre = star.profile(np.zeros(1))
-    sph = SPH(SPH.Options(n_neighbours=n_neighbours))
     sph.initialize(lat.state, eos, symmetry)
     rows = []
 

@@ -1,4 +1,10 @@
-"""Built-in initial-data builders (registered by name for the ``[initial_data]`` table)."""
+"""Built-in initial-data builders for the ``[initial_data]`` table.
+
+Each is registered under its ``kind`` in cfframe's ``pyproject.toml`` (entry-point group
+``cfframe.initial_data``), exactly as a third-party builder would be; the signature is
+``build(options, components: SceneComponents) -> InitialData``
+(:mod:`cfframe.initial_data.registry`).
+"""
 
 from __future__ import annotations
 
@@ -8,9 +14,10 @@ import numpy as np
 
 from ..errors import SceneError
 from ..options import option
-from .registry import InitialData, register
+from .metric import spherical_metric
+from .registry import InitialData, SceneComponents, initial_data_builder
 
-__all__ = ["build_from_snapshot"]
+__all__ = ["build_from_snapshot", "build_tov", "build_dust_ball", "spherical_metric"]
 
 
 @dataclass(frozen=True)
@@ -20,8 +27,8 @@ class SnapshotOptions:
                           "labels kept)", min=0.0, min_inclusive=False)
 
 
-@register("snapshot", Options=SnapshotOptions)
-def build_from_snapshot(options: SnapshotOptions, eos, symmetry) -> InitialData:
+@initial_data_builder(Options=SnapshotOptions)
+def build_from_snapshot(options: SnapshotOptions, components: SceneComponents) -> InitialData:
     """Particles read from a cfframe snapshot, optionally stretched by ``scale``."""
     from ..io.snapshots import read_snapshot
 
@@ -41,28 +48,6 @@ def _check_finite(name, arr):
     if not np.all(np.isfinite(arr)):
         i = int(np.flatnonzero(~np.isfinite(np.asarray(arr).reshape(len(arr), -1)).any(1))[0])
         raise SceneError(f"[initial_data] particle {i}: non-finite {name}")
-
-
-def spherical_metric(profile, center=(0.0, 0.0, 0.0)):
-    """``points -> MetricAtPoints`` from a spherical profile ``r -> {lapse, conformal_factor,
-    d_lapse, d_conformal_factor}`` (no shift): the exact metric of a static star."""
-    from ..interfaces import MetricAtPoints
-
-    c = np.asarray(center, dtype=float)
-
-    def metric(points):
-        x = np.asarray(points, dtype=float).reshape(-1, 3) - c
-        r = np.linalg.norm(x, axis=1)
-        prof = profile(r)
-        with np.errstate(invalid="ignore", divide="ignore"):
-            nhat = np.where(r[:, None] > 0, x / r[:, None], 0.0)
-        m = len(r)
-        return MetricAtPoints(lapse=prof["lapse"], conformal_factor=prof["conformal_factor"],
-                              shift=np.zeros((m, 3)), d_lapse=prof["d_lapse"][:, None] * nhat,
-                              d_conformal_factor=prof["d_conformal_factor"][:, None] * nhat,
-                              d_shift=np.zeros((m, 3, 3)))
-
-    return metric
 
 
 @dataclass(frozen=True)
@@ -85,17 +70,17 @@ class TOVOptions:
                             min_inclusive=False)
 
 
-@register("tov", Options=TOVOptions)
-def build_tov(options: TOVOptions, eos, symmetry) -> InitialData:
+@initial_data_builder(Options=TOVOptions)
+def build_tov(options: TOVOptions, components: SceneComponents) -> InitialData:
     """An Oppenheimer-Volkoff star on an HCP lattice (paper Secs. III A, IV A)."""
     from . import tov
     from .lattice import build_lattice
 
     try:
         if options.central_density > 0:
-            star = tov.solve(eos, central_density=options.central_density)
+            star = tov.solve(components.eos, central_density=options.central_density)
         else:
-            star = tov.solve(eos, adm_mass=options.adm_mass, radius=options.radius)
+            star = tov.solve(components.eos, adm_mass=options.adm_mass, radius=options.radius)
     except ValueError as exc:
         raise SceneError(f"[initial_data] tov: {exc}") from None
     seos = star.eos
@@ -104,7 +89,8 @@ def build_tov(options: TOVOptions, eos, symmetry) -> InitialData:
         return star.profile(np.linalg.norm(x, axis=1))["rho_star"]
 
     lat = build_lattice(target, radius=star.radius, n_particles=options.particles,
-                        symmetry=symmetry, n_neighbours=options.neighbours,
+                        hydro=components.hydro, symmetry=components.symmetry,
+                        n_neighbours=options.neighbours,
                         entropy=seos.reference_entropy, tolerance=options.tolerance)
     state = lat.state
     metric = spherical_metric(star.profile)
@@ -139,8 +125,9 @@ class DustBallOptions:
                                   "the sharp-edged ball (the iteration adds ~12% at its edge)")
 
 
-@register("dust_ball", Options=DustBallOptions)
-def build_dust_ball(options: DustBallOptions, eos, symmetry) -> InitialData:
+@initial_data_builder(Options=DustBallOptions)
+def build_dust_ball(options: DustBallOptions,
+                    components: SceneComponents) -> InitialData:
     """A uniform dust ball at rest (paper Sec. IV B, Eqs. 82-89) on an HCP lattice."""
     from .dust import DustBall
     from .lattice import build_lattice
@@ -150,8 +137,9 @@ def build_dust_ball(options: DustBallOptions, eos, symmetry) -> InitialData:
                          f"range, must exceed 2 adm_mass = {2 * options.adm_mass!r}")
     ball = DustBall(adm_mass=options.adm_mass, areal_radius=options.areal_radius)
     lat = build_lattice(ball.target_density, radius=ball.radius,
-                        n_particles=options.particles, symmetry=symmetry,
-                        n_neighbours=options.neighbours, entropy=eos.reference_entropy,
+                        n_particles=options.particles, hydro=components.hydro,
+                        symmetry=components.symmetry, n_neighbours=options.neighbours,
+                        entropy=components.eos.reference_entropy,
                         tolerance=options.tolerance,
                         max_iterations=500 if options.mass_iteration else 0,
                         raise_on_failure=options.mass_iteration)

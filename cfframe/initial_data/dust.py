@@ -157,6 +157,6 @@ class DustBall:
 
     def metric(self, points) -> MetricAtPoints:
         """The exact t = 0 metric at Cartesian points (m, 3) (no shift at t = 0)."""
-        from .builders import spherical_metric
+        from .metric import spherical_metric
 
         return spherical_metric(self.profile, self.center)(points)

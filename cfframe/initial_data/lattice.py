@@ -8,9 +8,12 @@ site and is then iterated,
     m_a <- m_a * rho_target(x_a) / (rho_*)_a        ((rho_*)_a the SPH sum, Eq. 8)
 
 until ``max_a |(rho_*)_a - rho_target(x_a)| < tolerance * rho_c`` with rho_c the central
-(largest) target value: 0.25 % in the paper.  The density sum is the SPH plugin's
-(:mod:`cfframe_sph.density`, the one kernel of the project), with its mirror images under
-symmetry, so the particles are in equilibrium with the scheme that evolves them.
+(largest) target value: 0.25 % in the paper.  The density sum is the hydro scheme's own,
+asked through the hydro seam (:meth:`~cfframe.interfaces.HydroScheme.density_estimator`,
+``smoothing_length_for_neighbours``, ``relaxed_smoothing_length``; for ``sph`` the one
+kernel of the project), with its mirror images under symmetry, so the particles are in
+equilibrium with the scheme that evolves them.  A builder passes the scene's scheme
+(``components.hydro``); the core imports no plugin.
 
 The lattice: nearest-neighbour distance ``a``; A layers at ``z = 2 j c``, B layers at
 ``z = (2 j + 1) c`` with ``c = a sqrt(2/3)``; inside a layer rows ``y = k a sqrt(3)/2`` with
@@ -30,7 +33,7 @@ from typing import Any
 
 import numpy as np
 
-from ..interfaces import ParticleState
+from ..interfaces import HydroScheme, ParticleState
 
 __all__ = ["LatticeResult", "hcp_points", "hcp_periodic", "hcp_number_density",
            "build_lattice", "spacing_for_count"]
@@ -173,23 +176,9 @@ def spacing_for_count(n_particles: int, target, *, radius=None, center=(0.0, 0.0
     return a
 
 
-def _relax_smoothing(pts, h, n_neighbours, mirror, iterations=60, tol=1e-10):
-    """h relaxed to the smoothed neighbour number N_N at fixed positions (the scheme's rule)."""
-    from cfframe_sph.density import density
-    from cfframe_sph.smoothing import relax_smoothing_length
-
-    for _ in range(iterations):
-        n_s = density(pts, h, 1.0, mirror=mirror)[2]
-        new = relax_smoothing_length(h, n_s, n_neighbours)
-        done = np.max(np.abs(new / h - 1.0)) < tol
-        h = new
-        if done:
-            break
-    return h
-
-
 def build_lattice(target_density: Callable[[np.ndarray], np.ndarray], *,
-                  radius: float | None = None, center=(0.0, 0.0, 0.0), bounds=None,
+                  hydro: HydroScheme, radius: float | None = None,
+                  center=(0.0, 0.0, 0.0), bounds=None,
                   n_particles: int | None = None, spacing: float | None = None,
                   symmetry: str = "none", n_neighbours: float = 64.0,
                   smoothing_length: float | None = None, u_tilde=None, entropy=0.0,
@@ -203,6 +192,9 @@ def build_lattice(target_density: Callable[[np.ndarray], np.ndarray], *,
     ----------
     target_density : callable ``positions (m, 3) -> rho_* (m,)`` (any function: a TOV
         star, a dust cloud, a binary)
+    hydro : the hydro scheme that will evolve the particles (a builder's
+        ``components.hydro``); its density estimate and smoothing-length rule are used.
+        A scheme without them raises :class:`~cfframe.errors.SceneError` naming itself.
     radius, center : lattice region, a ball; or ``bounds = (lower (3,), upper (3,))``, a
         box.  Sites are kept where the target exceeds ``density_floor``.
     n_particles : approximate number of stored particles (z >= 0 half under symmetry); or
@@ -212,9 +204,9 @@ def build_lattice(target_density: Callable[[np.ndarray], np.ndarray], *,
     n_neighbours : sets the constant smoothing length, ``(4 pi/3)(2h)^3 sqrt(2)/a^3 = N_N``,
         unless ``smoothing_length`` is given
     adapt_smoothing : False (paper: one constant h), or relax every particle's h to the
-        smoothed neighbour number N_N first, with the SPH scheme's own relaxation
-        (:mod:`cfframe_sph.smoothing`), so the fitted masses are in equilibrium with the h
-        the evolution keeps (h depends on the positions only, not on the masses)
+        neighbour number N_N first, with the hydro scheme's own relaxation
+        (``hydro.relaxed_smoothing_length``), so the fitted masses are in equilibrium with
+        the h the evolution keeps (h depends on the positions only, not on the masses)
     u_tilde : specific momenta: None (at rest), a callable ``positions -> (m, 3)`` or a
         constant 3-vector
     entropy : entropy label for every particle: a number or a callable of positions
@@ -227,10 +219,12 @@ def build_lattice(target_density: Callable[[np.ndarray], np.ndarray], *,
     -------
     LatticeResult
     """
-    from cfframe_sph.density import SortedParticles
-    from cfframe_sph.kernel import smoothing_length_for_neighbours
-
     t0 = time.perf_counter()
+    if hydro is None:
+        from ..errors import SceneError
+
+        raise SceneError("build_lattice: no hydro scheme given (hydro=...: the scheme whose "
+                         "density estimate the masses are fitted to)")
     if symmetry not in ("none", "equatorial", "spherical"):
         raise ValueError(f"build_lattice: unknown symmetry {symmetry!r}")
     mirror = symmetry != "none"
@@ -248,7 +242,7 @@ def build_lattice(target_density: Callable[[np.ndarray], np.ndarray], *,
         raise ValueError("build_lattice: the target density is not positive at any site")
     n_lat = hcp_number_density(spacing)
     h = smoothing_length if smoothing_length is not None else \
-        float(smoothing_length_for_neighbours(n_lat, n_neighbours))
+        hydro.smoothing_length_for_neighbours(n_lat, n_neighbours)
     rho_c = float(central_density) if central_density is not None else float(rho_t.max())
     # each site of the full lattice holds rho/n_lat of mass; under the mirror a particle
     # above the plane puts half its mass there, one on the plane both halves
@@ -257,20 +251,20 @@ def build_lattice(target_density: Callable[[np.ndarray], np.ndarray], *,
     masses = guess.copy()
     h = np.full(n, float(h))
     if adapt_smoothing:
-        h = _relax_smoothing(pts, h, n_neighbours, mirror)
+        h = hydro.relaxed_smoothing_length(pts, h, n_neighbours, symmetry)
     history = []
     iterations = 0
     removed = 0
     while True:
-        sp = SortedParticles(pts, h, masses, mirror=mirror)
-        rho = sp.density(masses)[0]
+        estimate = hydro.density_estimator(pts, h, symmetry)
+        rho = estimate(masses)
         dev = float(np.max(np.abs(rho - rho_t))) / rho_c
         history.append(dev)
         stalled = False
         while dev >= tolerance and iterations < max_iterations:
             masses = masses * (rho_t / rho)
             iterations += 1
-            rho = sp.density(masses)[0]
+            rho = estimate(masses)
             dev = float(np.max(np.abs(rho - rho_t))) / rho_c
             history.append(dev)
             if iterations % _PRUNE_EVERY == 0 and np.any(masses < prune_fraction * guess):
@@ -285,7 +279,7 @@ def build_lattice(target_density: Callable[[np.ndarray], np.ndarray], *,
         pts, rho_t, guess, masses, h = (pts[keep], rho_t[keep], guess[keep], masses[keep],
                                         h[keep])
         if adapt_smoothing:
-            h = _relax_smoothing(pts, h, n_neighbours, mirror)
+            h = hydro.relaxed_smoothing_length(pts, h, n_neighbours, symmetry)
     n = len(pts)
     converged = dev < tolerance
     if not converged and raise_on_failure:

@@ -1,26 +1,47 @@
-"""Registry of initial-data builders (internal variation: a dict filled by a decorator).
+"""Initial-data builders, found by entry point (group ``cfframe.initial_data``).
 
-A builder turns the ``[initial_data]`` table of a scene into particles::
+A builder turns the ``[initial_data]`` table of a scene into particles.  It is a callable
+with a frozen ``Options`` dataclass (built with :func:`cfframe.options.option`), given the
+validated options and the scene's components::
 
-    @register("uniform_box", Options=BoxOptions)
-    def build_box(options, eos, symmetry) -> InitialData: ...
+    from cfframe.initial_data.registry import InitialData, SceneComponents, initial_data_builder
 
-Builders are looked up by the scene's ``kind``.  Built-in builders live in
-:mod:`cfframe.initial_data.builders`; tests and third parties may register more.
+    @initial_data_builder(Options=BoxOptions)
+    def build_box(options: BoxOptions, components: SceneComponents) -> InitialData: ...
+
+and registered under the name a scene writes as ``kind`` (``[initial_data] kind =
+"uniform_box"``) in the package's ``pyproject.toml``::
+
+    [project.entry-points."cfframe.initial_data"]
+    uniform_box = "my_package.box:build_box"
+
+The built-in builders (:mod:`cfframe.initial_data.builders`: ``snapshot``, ``tov``,
+``dust_ball``) are registered in cfframe's own ``pyproject.toml`` the same way, so
+``cfframe plugins`` lists them with their distribution and version like any other.
+Discovery is :mod:`cfframe.registry`'s (kind ``"initial_data"``).
+
+:func:`register` adds a builder in this process only (tests, notebooks); it shadows an
+installed entry point of the same name.
 """
 
 from __future__ import annotations
 
-import importlib
 from collections.abc import Callable
-from dataclasses import dataclass, field
-from typing import Any
+from dataclasses import dataclass, field, is_dataclass
+from typing import TYPE_CHECKING, Any
 
+from ..errors import PluginNotFoundError
 from ..interfaces import EquationOfState, MetricAtPoints, ParticleState
 
-__all__ = ["InitialData", "Builder", "register", "builders", "get"]
+if TYPE_CHECKING:
+    from ..interfaces import BackReaction, FieldSolver, HydroScheme
 
-_BUILTIN_MODULES = ("cfframe.initial_data.builders",)
+__all__ = ["InitialData", "SceneComponents", "Builder", "initial_data_builder", "register",
+           "kinds", "builders", "get", "GROUP"]
+
+#: the entry-point group of initial-data builders
+GROUP = "cfframe.initial_data"
+_KIND = "initial_data"
 _REGISTRY: dict[str, Builder] = {}
 
 
@@ -42,33 +63,112 @@ class InitialData:
 
 
 @dataclass(frozen=True)
+class SceneComponents:
+    """The scene's components, as a builder receives them.
+
+    eos : the scene's equation of state (a builder that changes it, e.g. rescales a
+        polytrope's k, returns the new one in :attr:`InitialData.eos`)
+    hydro : the scene's hydro scheme, configured but *not initialised*: it holds no particles
+        yet (the run hands it the builder's particles afterwards).  Use its services that need
+        no particles, e.g. :meth:`~cfframe.interfaces.HydroScheme.density_estimator` for
+        particles in equilibrium with the scheme's own density (the HCP lattice does).
+    symmetry : the run's symmetry, ``"none"``, ``"equatorial"`` or ``"spherical"`` (with a
+        mirror symmetry store the z >= 0 particles only, each standing for two images of
+        half its mass)
+    field_solver, backreaction : the scene's other components (None where a caller has none,
+        e.g. a test building initial data alone)
+    """
+
+    eos: EquationOfState
+    hydro: HydroScheme | None = None
+    symmetry: str = "none"
+    field_solver: FieldSolver | None = None
+    backreaction: BackReaction | None = None
+
+
+@dataclass(frozen=True)
+class _NoOptions:
+    """This builder has no options."""
+
+
+@dataclass(frozen=True)
 class Builder:
+    """A loaded builder: ``build(options, components) -> InitialData``.
+
+    origin : ``"cfframe.initial_data:NAME -> module:object"`` for an entry point,
+        ``"in-process"`` for :func:`register`
+    """
+
     name: str
     Options: type
     build: Callable[..., InitialData]
     doc: str = ""
+    origin: str = "in-process"
 
 
-def register(name: str, *, Options: type):
-    """Decorator registering ``build(options, eos, symmetry) -> InitialData`` as ``name``."""
+def _first_line(fn) -> str:
+    return (fn.__doc__ or "").strip().split("\n")[0]
+
+
+def initial_data_builder(*, Options: type = _NoOptions):
+    """Decorator declaring ``build(options, components) -> InitialData`` a builder with
+    ``Options`` (it only attaches ``build.Options``; the entry point gives the name)."""
 
     def deco(fn):
-        if name in _REGISTRY and _REGISTRY[name].build is not fn:
-            raise ValueError(f"initial-data builder {name!r} registered twice")
-        _REGISTRY[name] = Builder(name, Options, fn, (fn.__doc__ or "").strip().split("\n")[0])
+        fn.Options = Options
         return fn
 
     return deco
 
 
-def builders() -> dict[str, Builder]:
-    for mod in _BUILTIN_MODULES:
-        importlib.import_module(mod)
-    return dict(_REGISTRY)
+def register(name: str, *, Options: type):
+    """Decorator registering ``build(options, components) -> InitialData`` as ``name`` in
+    this process only (tests); shadows an installed entry point of that name."""
+
+    def deco(fn):
+        if name in _REGISTRY and _REGISTRY[name].build is not fn:
+            raise ValueError(f"initial-data builder {name!r} registered twice")
+        _REGISTRY[name] = Builder(name, Options, fn, _first_line(fn))
+        return fn
+
+    return deco
+
+
+def kinds() -> list[str]:
+    """Names of every builder (installed entry points and in-process ones), sorted."""
+    from .. import registry
+
+    return sorted(set(registry.available(_KIND)) | set(_REGISTRY))
+
+
+def _from_entry_point(name: str) -> Builder:
+    from .. import registry
+
+    obj = registry.load_object(_KIND, name)
+    value = next(i.value for i in registry.plugin_info(_KIND) if i.name == name)
+    Options = getattr(obj, "Options", _NoOptions)
+    if not callable(obj) or not (isinstance(Options, type) and is_dataclass(Options)):
+        raise TypeError(f"entry point {GROUP}:{name} -> {value} is not an initial-data "
+                        "builder (a callable build(options, components) with an Options "
+                        "dataclass; see cfframe.initial_data.registry)")
+    return Builder(name, Options, obj, _first_line(obj), f"{GROUP}:{name} -> {value}")
 
 
 def get(name: str) -> Builder:
-    b = builders()
-    if name not in b:
-        raise KeyError(name)
-    return b[name]
+    """The builder a scene names ``kind = name``.
+
+    Raises :class:`~cfframe.errors.PluginNotFoundError` (one line, the valid kinds) for an
+    unknown name.
+    """
+    if name in _REGISTRY:
+        return _REGISTRY[name]
+    available = kinds()
+    if name not in available:
+        raise PluginNotFoundError(f"[initial_data] kind = {name!r}: unknown; valid kinds: "
+                                  f"{', '.join(available) or '(none installed)'}")
+    return _from_entry_point(name)
+
+
+def builders() -> dict[str, Builder]:
+    """Every builder, loaded (imports every initial-data plugin: for listings)."""
+    return {name: get(name) for name in kinds()}

@@ -224,8 +224,8 @@ def lattice(numbers):
     fig, ax = plt.subplots(1, 2, figsize=(11, 4))
     out = {}
     for n, sym in ((10000, "none"), (10000, "equatorial"), (100000, "equatorial")):
-        res = build_lattice(n1_polytrope, radius=1.0, n_particles=n, symmetry=sym,
-                            n_neighbours=50)
+        res = build_lattice(n1_polytrope, hydro=SPH(), radius=1.0, n_particles=n,
+                            symmetry=sym, n_neighbours=50)
         key = f"{n}_{sym}"
         out[key] = {"particles": res.state.n, "removed": res.removed,
                     "iterations": res.iterations, "max_deviation": res.max_deviation,

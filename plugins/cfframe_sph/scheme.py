@@ -39,7 +39,9 @@ from cfframe.options import option
 from cfframe.physics import cf
 
 from .checks import check_finite, check_particles, check_smoothing_bounds
+from .density import SortedParticles, density
 from .forces import pressure_force
+from .kernel import smoothing_length_for_neighbours as _h_for_neighbours
 from .neighbours import CellGrid, build_grid
 from .smoothing import relax_smoothing_length
 from .sums import density_sum, sample_sum
@@ -184,6 +186,50 @@ class SPH(HydroScheme):
                 "lorentz_factor": self._gamma.copy(), "enthalpy": self._enthalpy.copy(),
                 "rho": self._rho.copy(), "n_neighbours": self._count.astype(float),
                 "n_neighbours_smoothed": self._smooth.copy()}
+
+    # ---------------------------------------------------------------- initial-data services
+    # (HydroScheme's optional methods for the HCP lattice; they need no particles)
+    def smoothing_length_for_neighbours(self, number_density: float,
+                                        n_neighbours: float) -> float:
+        """h with ``n_neighbours`` particles of a uniform ``number_density`` inside 2 h."""
+        return float(_h_for_neighbours(number_density, n_neighbours))
+
+    def relaxed_smoothing_length(self, positions: np.ndarray, smoothing_length: np.ndarray,
+                                 n_neighbours: float, symmetry: str = "none",
+                                 iterations: int = 60, tol: float = 1e-10) -> np.ndarray:
+        """h relaxed to N_N neighbours at fixed positions, by the rule :meth:`drift` uses
+        (:func:`~cfframe_sph.smoothing.relax_smoothing_length` on the smoothed or integer
+        neighbour number, per ``neighbour_count``), until max |dh/h| < ``tol``."""
+        mirror = self._mirror_of(symmetry)
+        col = 2 if self.options.neighbour_count == "smoothed" else 1
+        h = smoothing_length
+        for _ in range(iterations):
+            n_s = density(positions, h, 1.0, mirror=mirror)[col]
+            new = relax_smoothing_length(h, n_s, n_neighbours)
+            done = np.max(np.abs(new / h - 1.0)) < tol
+            h = new
+            if done:
+                break
+        return h
+
+    def density_estimator(self, positions: np.ndarray, smoothing_length: np.ndarray,
+                          symmetry: str = "none"):
+        """``masses -> rho_*`` (Eq. 8, the sum :meth:`prepare` does) at fixed particles:
+        one cell sort here, one density sum per call.  Open space (``periodic_box`` is not
+        applied)."""
+        sp = SortedParticles(positions, smoothing_length, 0.0, mirror=self._mirror_of(symmetry))
+
+        def estimate(masses: np.ndarray) -> np.ndarray:
+            return sp.density(masses)[0]
+
+        return estimate
+
+    @staticmethod
+    def _mirror_of(symmetry: str) -> bool:
+        if symmetry not in _SYMMETRIES:
+            raise ParticleError(f"sph: unknown symmetry {symmetry!r}; expected one of "
+                                f"{', '.join(_SYMMETRIES)}")
+        return symmetry in ("equatorial", "spherical")
 
     def diagnostics(self) -> dict[str, float]:
         """rho_* max and neighbour statistics of the last :meth:`prepare`."""
