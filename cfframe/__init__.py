@@ -10,9 +10,7 @@ field solver, back-reaction) are found by entry-point name::
     result = cfframe.run(scene, out="runs/ov1")
 """
 
-__version__ = "0.1.0"
-
-from .errors import (  # noqa: E402
+from .errors import (
     CFFrameError,
     FieldSolveError,
     NonFiniteError,
@@ -21,7 +19,7 @@ from .errors import (  # noqa: E402
     PluginNotFoundError,
     SceneError,
 )
-from .interfaces import (  # noqa: E402
+from .interfaces import (
     BackReaction,
     BackReactionResult,
     Body,
@@ -38,7 +36,8 @@ from .interfaces import (  # noqa: E402
     ParticleState,
     SolveRecord,
 )
-from .units import Units  # noqa: E402
+from .units import Units
+from .version import __version__
 
 
 def available(kind: str) -> list[str]:

@@ -17,6 +17,8 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
+from .numerics.threads import thread_limits
+
 __all__ = ["Benchmark", "collect", "time_call", "run_benchmark", "main"]
 
 
@@ -64,18 +66,7 @@ def time_call(fn: Callable[[], Any], repeat: int) -> float:
 
 
 def run_benchmark(b: Benchmark, repeat: int = 5) -> dict[str, Any]:
-    import contextlib
-
-    from threadpoolctl import threadpool_limits
-
-    cm = contextlib.nullcontext()
-    if b.threads is not None:
-        from .evolve import _numba_threads
-
-        cm = contextlib.ExitStack()
-        cm.enter_context(threadpool_limits(limits=b.threads, user_api="blas"))
-        cm.enter_context(_numba_threads(b.threads))
-    with cm:
+    with thread_limits(b.threads):
         ctx = b.setup()
         b.run(ctx)  # warm-up: compilation, caches
         seconds = time_call(lambda: b.run(ctx), repeat)

@@ -8,8 +8,8 @@ import json
 import sys
 import traceback
 
-from . import __version__
 from .errors import EXIT_BAD_INPUT, EXIT_INTERNAL, CFFrameError, SceneError
+from .version import __version__
 
 EPILOG = """\
 exit codes:
@@ -101,8 +101,8 @@ def build_parser() -> tuple[argparse.ArgumentParser, dict]:
     sub = p.add_subparsers(dest="command", metavar="COMMAND")
     handlers = {}
 
-    sp = sub.add_parser("plugins", help="installed components (group, name, distribution, "
-                        "version)")
+    sp = sub.add_parser("plugins", help="installed components, initial-data kinds and "
+                        "analyses (group, name, distribution, version)")
     sp.add_argument("--json", action="store_true", help="machine-readable list")
     handlers["plugins"] = _cmd_plugins
 

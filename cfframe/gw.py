@@ -817,7 +817,7 @@ def write_gw(path, result: GWSpectrum, units: Units, *, chirp_mass: float = 1.0,
     """
     import h5py
 
-    from . import __version__
+    from .version import __version__
 
     path = Path(path)
     tmp = path.with_suffix(path.suffix + ".tmp")

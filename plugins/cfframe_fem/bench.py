@@ -159,14 +159,13 @@ def _evaluate(size):
 
 def _cf_ov():
     def setup():
-        from cfframe_eos.polytrope import Polytrope, PolytropeOptions
-
+        from cfframe import registry
         from cfframe.initial_data import tov
         from cfframe.interfaces import Body, Layout, MatterSample
 
         from .solver import FEMOptions, FEMSolver
 
-        star = tov.solve(Polytrope(PolytropeOptions(gamma=2.0, k=1.0)), adm_mass=1.0,
+        star = tov.solve(registry.create("eos", "polytrope", gamma=2.0, k=1.0), adm_mass=1.0,
                          radius=6.874)
         k = star.eos.reference_entropy
 

@@ -92,14 +92,13 @@ def _solve(ctx):
 
 # ---- the CF solve of the OV1 star --------------------------------------------------------
 def _tov_setup():
-    from cfframe_eos.polytrope import Polytrope, PolytropeOptions
-
+    from cfframe import registry
     from cfframe.initial_data import tov
     from cfframe.interfaces import Body, Layout, MatterSample
 
     from .solver import MultigridOptions, MultigridSolver
 
-    eos = Polytrope(PolytropeOptions(gamma=2.0, k=1.0))
+    eos = registry.create("eos", "polytrope", gamma=2.0, k=1.0)
     star = tov.solve(eos, adm_mass=1.0, radius=6.874)
     k = star.eos.reference_entropy
     cache = {}

@@ -60,14 +60,13 @@ def _transform_gemms(ctx):
 
 # ---- CF solve of the OV star ----------------------------------------------------------
 def _tov_setup():
-    from cfframe_eos.polytrope import Polytrope, PolytropeOptions
-
+    from cfframe import registry
     from cfframe.initial_data import tov
     from cfframe.interfaces import Body, Layout, MatterSample
 
     from .solver import SpectralSolver
 
-    eos = Polytrope(PolytropeOptions(gamma=2.0, k=100.0))
+    eos = registry.create("eos", "polytrope", gamma=2.0, k=100.0)
     star = tov.solve(eos, central_density=1.28e-3)
 
     def sampler_for(center, factor):
@@ -148,13 +147,12 @@ def _gemm(ctx):
 
 
 def _metric_setup(n_points: int = 100_000):
-    from cfframe_eos.polytrope import Polytrope, PolytropeOptions
-
+    from cfframe import registry
     from cfframe.interfaces import Body, Layout, MatterSample
 
     from .solver import SpectralSolver
 
-    eos = Polytrope(PolytropeOptions(gamma=2.0, k=100.0))
+    eos = registry.create("eos", "polytrope", gamma=2.0, k=100.0)
     R = 8.0
 
     def sampler(points, weights=None):

@@ -76,8 +76,7 @@ def _context(n: int):
 
 
 def _make_context(n: int, with_scheme: bool = True):
-    from cfframe_eos.polytrope import Polytrope
-
+    from cfframe import registry
     from cfframe.interfaces import MetricAtPoints, ParticleState
 
     from .kernel import smoothing_length_for_neighbours
@@ -108,7 +107,7 @@ def _make_context(n: int, with_scheme: bool = True):
     ctx["rho"] = rho
     ctx["extra"] = {"mean_neighbours": float(count.mean()), "cell_levels": grid.n_levels}
     if with_scheme:
-        eos = Polytrope()
+        eos = registry.create("eos", "polytrope")
         sph = SPH(SPH.Options(n_neighbours=N_NEIGHBOURS))
         u = 0.01 * rng.normal(size=(n, 3))
         sph.initialize(ParticleState(ids, x, u, m, hh, np.ones(n)), eos)
