@@ -23,8 +23,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-from .errors import PluginNotFoundError
-
 __all__ = ["Analysis", "GROUP", "register_analysis", "analysis_kinds", "get_analysis",
            "analyses"]
 
@@ -79,7 +77,7 @@ def analysis_kinds() -> list[str]:
     """Names of every analysis (installed entry points and in-process ones), sorted."""
     from . import registry
 
-    return sorted(set(registry.available(_KIND)) | set(_REGISTRY))
+    return registry.extension_names(_KIND, _REGISTRY)
 
 
 def get_analysis(name: str) -> type[Analysis]:
@@ -90,17 +88,10 @@ def get_analysis(name: str) -> type[Analysis]:
     """
     from . import registry
 
-    if name in _REGISTRY:
-        return _REGISTRY[name]
-    available = analysis_kinds()
-    if name not in available:
-        raise PluginNotFoundError(f"[analysis] kind = {name!r}: unknown; valid kinds: "
-                                  f"{', '.join(available) or '(none)'}")
-    cls = registry.load_object(_KIND, name)
+    cls, origin = registry.find_extension(_KIND, name, _REGISTRY, "analysis")
     if not (isinstance(cls, type) and issubclass(cls, Analysis)):
-        value = next(i.value for i in registry.plugin_info(_KIND) if i.name == name)
-        raise TypeError(f"entry point {GROUP}:{name} -> {value} is not an "
-                        "cfframe.analysis.Analysis subclass")
+        raise TypeError(f"entry point {origin} is not an Analysis subclass "
+                        "(cfframe.analysis.Analysis)")
     return cls
 
 

@@ -26,7 +26,8 @@ from .interfaces import BackReaction, Component, EquationOfState, FieldSolver, H
 from .options import build_options
 
 __all__ = ["GROUPS", "KIND_CLASSES", "EXTENSION_KINDS", "PluginInfo", "available",
-           "plugin_info", "load", "load_object", "create", "plugin_manager", "reset_caches"]
+           "plugin_info", "load", "load_object", "extension_names", "find_extension", "create",
+           "plugin_manager", "reset_caches"]
 
 #: kind -> entry-point group
 GROUPS: dict[str, str] = {
@@ -114,6 +115,30 @@ def load_object(kind: str, name: str) -> Any:
         installed = ", ".join(sorted(eps)) or "(none installed)"
         raise PluginNotFoundError(f"unknown {kind} {name!r}; installed: {installed}")
     return eps[name].load()
+
+
+def extension_names(kind: str, local: dict[str, Any]) -> list[str]:
+    """Names of an extension kind: installed entry points and ``local`` (in-process
+    registrations, e.g. in tests), sorted."""
+    return sorted(set(available(kind)) | set(local))
+
+
+def find_extension(kind: str, name: str, local: dict[str, Any], section: str):
+    """What a scene's ``[section] kind = name`` names: ``(obj, origin)``.
+
+    An in-process registration in ``local`` comes first (origin ``"in-process"``), then
+    the entry point (origin ``"GROUP:NAME -> module:object"``); an unknown name raises
+    :class:`~cfframe.errors.PluginNotFoundError` in one line listing the valid kinds.  The
+    caller checks what it gets (a builder, an Analysis subclass).
+    """
+    if name in local:
+        return local[name], "in-process"
+    names = extension_names(kind, local)
+    if name not in names:
+        raise PluginNotFoundError(f"[{section}] kind = {name!r}: unknown; valid kinds: "
+                                  f"{', '.join(names) or '(none installed)'}")
+    eps = _entry_points(GROUPS[_check_kind(kind)])
+    return load_object(kind, name), f"{GROUPS[kind]}:{name} -> {eps[name].value}"
 
 
 @functools.cache

@@ -30,7 +30,6 @@ from collections.abc import Callable
 from dataclasses import dataclass, field, is_dataclass
 from typing import TYPE_CHECKING, Any
 
-from ..errors import PluginNotFoundError
 from ..interfaces import EquationOfState, MetricAtPoints, ParticleState
 
 if TYPE_CHECKING:
@@ -138,35 +137,26 @@ def kinds() -> list[str]:
     """Names of every builder (installed entry points and in-process ones), sorted."""
     from .. import registry
 
-    return sorted(set(registry.available(_KIND)) | set(_REGISTRY))
-
-
-def _from_entry_point(name: str) -> Builder:
-    from .. import registry
-
-    obj = registry.load_object(_KIND, name)
-    value = next(i.value for i in registry.plugin_info(_KIND) if i.name == name)
-    Options = getattr(obj, "Options", _NoOptions)
-    if not callable(obj) or not (isinstance(Options, type) and is_dataclass(Options)):
-        raise TypeError(f"entry point {GROUP}:{name} -> {value} is not an initial-data "
-                        "builder (a callable build(options, components) with an Options "
-                        "dataclass; see cfframe.initial_data.registry)")
-    return Builder(name, Options, obj, _first_line(obj), f"{GROUP}:{name} -> {value}")
+    return registry.extension_names(_KIND, _REGISTRY)
 
 
 def get(name: str) -> Builder:
     """The builder a scene names ``kind = name``.
 
     Raises :class:`~cfframe.errors.PluginNotFoundError` (one line, the valid kinds) for an
-    unknown name.
+    unknown name, :class:`TypeError` if the entry point is not a builder.
     """
-    if name in _REGISTRY:
-        return _REGISTRY[name]
-    available = kinds()
-    if name not in available:
-        raise PluginNotFoundError(f"[initial_data] kind = {name!r}: unknown; valid kinds: "
-                                  f"{', '.join(available) or '(none installed)'}")
-    return _from_entry_point(name)
+    from .. import registry
+
+    obj, origin = registry.find_extension(_KIND, name, _REGISTRY, "initial_data")
+    if isinstance(obj, Builder):
+        return obj
+    Options = getattr(obj, "Options", _NoOptions)
+    if not callable(obj) or not (isinstance(Options, type) and is_dataclass(Options)):
+        raise TypeError(f"entry point {origin} is not an initial-data builder (a callable "
+                        "build(options, components) with an Options dataclass; see "
+                        "cfframe.initial_data.registry)")
+    return Builder(name, Options, obj, _first_line(obj), origin)
 
 
 def builders() -> dict[str, Builder]:
