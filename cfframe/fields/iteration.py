@@ -394,11 +394,13 @@ def solve_threads(opts):
     return contextlib.nullcontext()
 
 
-def _sample(disc, sampler, layout, body, opts, weights):
+def _sample(disc, sampler, opts, weights):
+    """The matter at the set's nodes (angular average about its centre under spherical
+    symmetry, :mod:`.sampling`)."""
     nodes = np.asarray(disc.nodes)
     if disc.symmetry == "spherical" and opts.spherical_directions > 1:
-        center = disc.center
-        return spherical_average(sampler, nodes, center, opts.spherical_directions, weights)
+        return spherical_average(sampler, nodes, disc.center, opts.spherical_directions,
+                                 weights)
     return sampler(nodes, weights)
 
 
@@ -418,7 +420,7 @@ def _solve_cf(dset, sampler, eos, layout, previous, opts) -> CFMetric:
     disc = dset.discretization
     nodes = np.asarray(disc.nodes)
     q = nodes.shape[0]
-    sample = _sample(disc, sampler, layout, dset.body, opts, _body_weights(layout, dset.body))
+    sample = _sample(disc, sampler, opts, _body_weights(layout, dset.body))
     rho_star, entropy, u_tilde = _check_sample(sample, q)
     t_sample = time.perf_counter() - t0
     formulation = opts.formulation
@@ -428,10 +430,7 @@ def _solve_cf(dset, sampler, eos, layout, previous, opts) -> CFMetric:
     if not problem.moving:
         x[2:] = 0.0
 
-    def step(x):
-        return problem(x)
-
-    x, it, history, per_field, accel = _iterate(step, x, problem.moving, names, opts, t0)
+    x, it, history, per_field, accel = _iterate(problem, x, problem.moving, names, opts, t0)
     glob = _set_globals(disc, problem, x, None)
     expansion = primitive_expansion(disc, x, problem.moving)
     details = {"discretization": disc.describe(), "start": start, "sample_time": t_sample,
@@ -522,7 +521,7 @@ def _solve_cf_sets(sets, sampler, eos, layout, previous, opts) -> CFMetric:
     bounds = np.cumsum([0, *sizes])
     samples, fractions = [], []
     for i, (s, d) in enumerate(zip(sets, discs)):
-        total = _check_sample(_sample(d, sampler, layout, None, opts, None), sizes[i])
+        total = _check_sample(_sample(d, sampler, opts, None), sizes[i])
         vacuum = vacuum_partition(d.nodes, centers, radii)[i]
         weights = _body_weights(layout, s.body)
         if s.body is not None and weights is None:
@@ -532,7 +531,7 @@ def _solve_cf_sets(sets, sampler, eos, layout, previous, opts) -> CFMetric:
         if s.body is None:
             frac = vacuum
         else:
-            own = _check_sample(_sample(d, sampler, layout, s.body, opts, weights), sizes[i])
+            own = _check_sample(_sample(d, sampler, opts, weights), sizes[i])
             with np.errstate(invalid="ignore", divide="ignore"):
                 frac = np.where(total[0] > 0, own[0] / np.where(total[0] > 0, total[0], 1.0),
                                 vacuum)
