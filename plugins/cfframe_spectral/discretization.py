@@ -68,6 +68,8 @@ class SpectralDiscretization(Discretization):
                          * ang.weights[None, :]).ravel()
         self._nodes.setflags(write=False)
         self._weights.setflags(write=False)
+        #: point sets prepared for evaluation (the evaluator's cache, :mod:`.evaluator`)
+        self._prepared_points: list = []
         # unit vectors at the angular nodes
         x, s, c, sn = ang.x, ang.s, np.cos(ang.phi), np.sin(ang.phi)
         self._e_r = np.stack([s * c, s * sn, x], -1)

@@ -167,16 +167,15 @@ class SpectralEvaluator(FieldEvaluator):
             vals = val.T.copy()
             grads = grad.transpose(1, 0, 2).copy() if gradient else None
         else:
-            order = np.argsort(dom_index, kind="stable")
-            bounds = np.searchsorted(dom_index[order], np.arange(disc.ops.n_domains + 1))
-            chunk = _CHUNK
-            buffers = self._buffers(gradient, chunk)
-            for d in range(disc.ops.n_domains):
-                idx = order[bounds[d]:bounds[d + 1]]
-                for c0 in range(0, idx.size, chunk):
-                    sel = idx[c0:c0 + chunk]
-                    self._evaluate_domain(d, sel, rel[sel], r[sel], gradient, buffers,
-                                          vals, grads)
+            prepared = _cached_points(disc, points, gradient)
+            if prepared is None:
+                prepared = _PreparedPoints(disc, rel, r, dom_index, gradient,
+                                           keep=_keeps(disc, points))
+                if prepared.keep:
+                    _remember(disc, points, gradient, prepared)
+            buffers = self._buffers(gradient, _CHUNK)
+            for chunk in prepared.chunks(self._groups, buffers):
+                self._contract_chunk(chunk, gradient, buffers, vals, grads)
             if not gradient:
                 grads = None
         if mirror is not None and mirror.any():
@@ -194,7 +193,7 @@ class SpectralEvaluator(FieldEvaluator):
         n = self.disc.ops.n_r
         for g, (par, rows, _) in enumerate(self._groups):
             b = self.disc.ops.angular.basis[par]
-            out[g, "Y"] = np.empty(nrow * chunk * b.nb)
+            out[par, "Y"] = np.empty(nrow * chunk * b.nb)
             for p in (0, 1):
                 out[g, p] = np.empty((nrow * chunk, n * rows.size))
         return out
@@ -205,27 +204,17 @@ class SpectralEvaluator(FieldEvaluator):
             sv[rows] = par
         return sv, sv
 
-    def _evaluate_domain(self, d, sel, rel, r, gradient, buffers, vals, grads):
-        """Accumulate the fields of the points ``sel`` (all in domain d) into vals/grads."""
-        disc = self.disc
-        ops = disc.ops
+    def _contract_chunk(self, chunk, gradient, buffers, vals, grads):
+        """Accumulate the fields at the points of one chunk (all in domain d) into
+        vals/grads: the angular GEMM per parity and radial parity, then the radial sum."""
+        d, sel, x, s, cph, sph, radial, Y = chunk
+        ops = self.disc.ops
         dom = ops.domains[d]
-        m = rel.shape[0]
-        xi = np.clip(dom.mapping.xi_of_radius(r / disc.scale), -1.0, 1.0)
-        rho = np.hypot(rel[:, 0], rel[:, 1])
-        with np.errstate(invalid="ignore", divide="ignore"):
-            x = np.where(r > 0, rel[:, 2] / r, 1.0)
-            s = np.where(r > 0, rho / r, 0.0)
-        phi = np.arctan2(rel[:, 1], rel[:, 0])
-        cph, sph = np.cos(phi), np.sin(phi)
-        radial = dom.point_bases(xi, disc.scale, gradient)
+        m = sel.size
         nrow = 3 if gradient else 1
-        sel = np.ascontiguousarray(sel)
         for g, (par, rows, per_dom) in enumerate(self._groups):
             b = ops.angular.basis[par]
-            Yall = buffers[g, "Y"][:nrow * m * b.nb].reshape(nrow, m, b.nb)
-            b.fill_stacked(x, s, phi, gradient, Yall)
-            flat = Yall.reshape(nrow * m, b.nb)
+            flat = Y[par].reshape(nrow * m, b.nb)
             for p, cols in ((0, slice(0, b.n_even)), (1, slice(b.n_even, b.nb))):
                 mat = per_dom[d][p]
                 if mat.shape[0] == 0:
@@ -265,3 +254,100 @@ class SpectralEvaluator(FieldEvaluator):
                         nn = nh[:, :, None] * nh[:, None, :]  # [p, i, comp]
                         g = df[:, j, None, None] * nn + fr[:, j, None, None] * (np.eye(3) - nn)
                         grad[sel, 3 * j:3 * j + 3, :] = g.transpose(0, 2, 1)
+
+
+# ---------------------------------------------------------------------------------------
+# Points prepared once: the geometry, radial bases and harmonics of a fixed point set
+# ---------------------------------------------------------------------------------------
+#: point sets up to this size are kept, with their harmonics, when they are read-only
+#: arrays (a domain set's nodes, read at every CF iteration by the other set of a binary;
+#: the harmonics were three quarters of that solve): 3 x 50 000 x n_b doubles at most.
+_PREPARE_MAX = 50_000
+#: prepared point sets kept per discretization (a binary reads two node sets)
+_CACHE_SIZE = 4
+
+
+def _keeps(disc, points) -> bool:
+    """Only a read-only array of moderate size is kept: its values cannot change under
+    the cache (the nodes of a discretization are read-only)."""
+    return (isinstance(points, np.ndarray) and not points.flags.writeable
+            and points.shape[0] <= _PREPARE_MAX)
+
+
+def _cached_points(disc, points, gradient):
+    for ref, grad, prepared in disc._prepared_points:
+        if ref is points and grad == gradient:
+            return prepared
+    return None
+
+
+def _remember(disc, points, gradient, prepared):
+    cache = disc._prepared_points
+    cache.append((points, gradient, prepared))
+    del cache[:-_CACHE_SIZE]
+
+
+class _PreparedPoints:
+    """The per-chunk geometry of a point set in a discretization: domain, mapped radius,
+    radial bases, angles and -- filled on first use per parity -- the harmonics.
+
+    Chunks are those of the unprepared evaluation (points sorted by domain, blocks of
+    ``_CHUNK``), so a kept point set gives bit-identical values.  With ``keep`` False the
+    harmonics of a chunk are written into the evaluator's reusable buffer and dropped.
+    """
+
+    def __init__(self, disc, rel, r, dom_index, gradient, keep):
+        self.disc = disc
+        self.gradient = gradient
+        self.keep = keep
+        self._rel, self._r = rel, r
+        order = np.argsort(dom_index, kind="stable")
+        bounds = np.searchsorted(dom_index[order], np.arange(disc.ops.n_domains + 1))
+        self._blocks = []  # (domain, point indices) per chunk
+        for d in range(disc.ops.n_domains):
+            idx = order[bounds[d]:bounds[d + 1]]
+            for c0 in range(0, idx.size, _CHUNK):
+                self._blocks.append((d, np.ascontiguousarray(idx[c0:c0 + _CHUNK])))
+        # kept: geometry and harmonics of every chunk (filled on first use); else streamed
+        self._geometry: list = [None] * len(self._blocks) if keep else []
+        self._harmonics: dict[int, list] = {}
+
+    def _chunk_geometry(self, d, sel, rel, r):
+        disc = self.disc
+        dom = disc.ops.domains[d]
+        xi = np.clip(dom.mapping.xi_of_radius(r / disc.scale), -1.0, 1.0)
+        rho = np.hypot(rel[:, 0], rel[:, 1])
+        with np.errstate(invalid="ignore", divide="ignore"):
+            x = np.where(r > 0, rel[:, 2] / r, 1.0)
+            s = np.where(r > 0, rho / r, 0.0)
+        phi = np.arctan2(rel[:, 1], rel[:, 0])
+        radial = dom.point_bases(xi, disc.scale, self.gradient)
+        return d, sel, x, s, phi, np.cos(phi), np.sin(phi), radial
+
+    def chunks(self, groups, buffers):
+        """``(d, sel, x, s, cos phi, sin phi, radial, {parity: harmonics})`` per chunk."""
+        nrow = 3 if self.gradient else 1
+        parities = sorted({par for par, _, _ in groups})
+        for c, (d, sel) in enumerate(self._blocks):
+            if self.keep:
+                if self._geometry[c] is None:
+                    self._geometry[c] = self._chunk_geometry(d, sel, self._rel[sel],
+                                                             self._r[sel])
+                geometry = self._geometry[c]
+            else:
+                geometry = self._chunk_geometry(d, sel, self._rel[sel], self._r[sel])
+            _, _, x, s, phi, cph, sph, radial = geometry
+            m = sel.size
+            Y = {}
+            for par in parities:
+                b = self.disc.ops.angular.basis[par]
+                if self.keep:
+                    kept = self._harmonics.setdefault(par, [None] * len(self._geometry))
+                    if kept[c] is None:
+                        kept[c] = b.fill_stacked(x, s, phi, self.gradient,
+                                                 np.empty((nrow, m, b.nb)))
+                    Y[par] = kept[c]
+                else:
+                    Yall = buffers[par, "Y"][:nrow * m * b.nb].reshape(nrow, m, b.nb)
+                    Y[par] = b.fill_stacked(x, s, phi, self.gradient, Yall)
+            yield d, sel, x, s, cph, sph, radial, Y
