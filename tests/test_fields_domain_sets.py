@@ -28,8 +28,10 @@ from _spectral_tov_reference import isotropic_tov  # noqa: E402
 
 TOV = isotropic_tov()
 EOS = registry.create("eos", "polytrope", gamma=2.0, k=100.0)
-SEPARATION = 12.0
+SEPARATION = 24.0  # 2.95 stellar radii: a gap of 7.7 between the surfaces
 CENTERS = (np.array([SEPARATION / 2, 0.0, 0.0]), np.array([-SEPARATION / 2, 0.0, 0.0]))
+#: stars in contact (surfaces overlap: 12 < 2 r_s = 16.3), the partition's hardest case
+CONTACT = (np.array([6.0, 0.0, 0.0]), np.array([-6.0, 0.0, 0.0]))
 
 
 def stars_sampler(centers, velocity=None):
@@ -105,37 +107,55 @@ def test_an_empty_second_set_leaves_the_exact_star():
     assert m.globals["adm_mass_surface"] == pytest.approx(TOV.mass, rel=1e-4)
 
 
+PROBES = np.array([[12.0, 0, 0], [14, 1, 0.5], [0, 0, 0], [0, 5, 1], [30, 3, 2],
+                   [-3, 2, 7]])
+
+
 def test_equal_mass_binary_is_mirror_symmetric(binary):
-    """Two equal stars at x = +-6: N, A at (x, y, z) and (-x, -y, z) agree to round-off
+    """Two equal stars at x = +-12: N, A at (x, y, z) and (-x, -y, z) agree to round-off
     although each set carries one star."""
-    q = np.array([[6.0, 0, 0], [8, 1, 0.5], [0, 0, 0], [0, 5, 1], [20, 3, 2], [-3, 2, 7]])
-    a, b = binary.at(q), binary.at(q * np.array([-1, -1, 1]))
+    a, b = binary.at(PROBES), binary.at(PROBES * np.array([-1, -1, 1]))
     np.testing.assert_allclose(a.lapse, b.lapse, rtol=0, atol=1e-12)
     np.testing.assert_allclose(a.conformal_factor, b.conformal_factor, rtol=0, atol=1e-12)
 
 
-def test_binary_agrees_with_one_multigrid_grid(binary):
-    """The same binary on one Cartesian grid (no split of the sources): measured
-    |dN| <= 1.1e-4, |dA| <= 1.7e-4 at 48^3 (the multigrid error), while one spectral
-    set around both stars is 10x further off (1.9e-3 / 3.6e-3 in N)."""
-    mg = MultigridSolver(MultigridSolver.Options(cells=48, order=4, box_factor=1.75))
-    ref = mg.solve(stars_sampler(CENTERS), EOS, binary_layout(CENTERS))
-    q = np.array([[6.0, 0, 0], [8, 1, 0.5], [0, 0, 0], [0, 5, 1], [20, 3, 2]])
-    a, g = binary.at(q), ref.at(q)
-    assert np.abs(a.lapse - g.lapse).max() < 3e-4
-    assert np.abs(a.conformal_factor - g.conformal_factor).max() < 4e-4
-    assert binary.globals["adm_mass_volume"] == pytest.approx(ref.globals["adm_mass_volume"],
-                                                              rel=2e-4)
+def test_one_multigrid_grid_converges_to_the_two_set_binary(binary):
+    """The same binary on one Cartesian grid (no split of the sources), order-4 stencil:
+    its distance to the two-set spectral solution falls at fourth order (measured
+    |dN| 4.7e-4 -> 1.35e-4, |dA| 7.0e-4 -> 2.0e-4 from 48^3 to 64^3, order 4.3), so the
+    split is not where the error is.  (One spectral set around both stars: 3.8e-3 in N.)
+    The spectral solution itself changes by 2e-6 in N from 17x13x12 to 25x21x20."""
+    a = binary.at(PROBES)
+    err = []
+    for cells in (48, 64):
+        mg = MultigridSolver(MultigridSolver.Options(cells=cells, order=4, box_factor=1.75))
+        g = mg.solve(stars_sampler(CENTERS), EOS, binary_layout(CENTERS)).at(PROBES)
+        err.append(max(np.abs(a.lapse - g.lapse).max(),
+                       np.abs(a.conformal_factor - g.conformal_factor).max()))
+    order = np.log(err[0] / err[1]) / np.log(64 / 48)
+    assert order > 3.0, (err, order)
+    assert err[1] < 3e-4
 
 
 def test_globals_compose_over_the_sets(binary):
-    """Surface mass (sum of the parts' 1/r terms) = volume mass (partition of unity):
-    an exact identity; measured 1.9e-4 relative at 17x13x12, 7e-5 at 21x17x16, 2.3e-5
-    at 25x21x20 (the vacuum partition's (r - R)^4 contact limits the spectral order)."""
+    """Surface mass (sum of the parts' 1/r terms) = volume mass (partition of unity), an
+    exact identity: measured 3.2e-5 relative at 17x13x12, 5e-7 at 21x17x16."""
     g = binary.globals
-    assert g["adm_mass_surface"] == pytest.approx(g["adm_mass_volume"], rel=5e-4)
+    assert g["adm_mass_surface"] == pytest.approx(g["adm_mass_volume"], rel=1e-4)
     assert g["rest_mass_volume"] == pytest.approx(2 * TOV.baryon_mass, rel=1e-6)
     assert binary.record.details["domain_sets"] == 2
+
+
+def test_stars_in_contact_keep_the_mass_identity():
+    """Overlapping stars (the vacuum partition shares the overlap equally): surface vs
+    volume M_ADM measured 1.9e-4 at 17x13x12, 7e-5 at 21x17x16, 2.3e-5 at 25x21x20 --
+    algebraic, the (r - R)^4 contact of the partition limits the spectral order."""
+    solver = SpectralSolver(SpectralSolver.Options(n_r=17, n_theta=13, n_phi=12))
+    m = solver.solve(stars_sampler(CONTACT), EOS, binary_layout(CONTACT))
+    g = m.globals
+    assert g["adm_mass_surface"] == pytest.approx(g["adm_mass_volume"], rel=5e-4)
+    a, b = m.at(PROBES), m.at(PROBES * np.array([-1, -1, 1]))
+    np.testing.assert_allclose(a.lapse, b.lapse, rtol=0, atol=1e-12)
 
 
 def test_warm_start_reuses_each_sets_part(binary):

@@ -119,6 +119,62 @@ def _two_field_poisson(ctx):
     return ctx["disc"].solve_poisson(ctx["source2"])
 
 
+# ---- CF solve of a binary on two domain sets -------------------------------------------
+def _binary_setup(separation: float = 24.0):
+    from cfframe import registry
+    from cfframe.initial_data import tov
+    from cfframe.interfaces import Body, Layout, MatterSample
+
+    from .solver import SpectralSolver
+
+    eos = registry.create("eos", "polytrope", gamma=2.0, k=100.0)
+    star = tov.solve(eos, central_density=1.28e-3)
+    centers = np.array([[separation / 2, 0.0, 0.0], [-separation / 2, 0.0, 0.0]])
+    cache = {}
+
+    def sampler(points, weights=None):
+        """Exact rho_* of both stars (weights select them); cached per node set so the
+        benchmark times the solver, not the TOV profile inversion."""
+        key = (points.shape, points.tobytes()[:4096])
+        if key not in cache:
+            cache[key] = [star.profile(np.linalg.norm(points - c, axis=1))["rho_star"]
+                          for c in centers]
+        w = (1.0, 1.0) if weights is None else weights
+        rho = w[0] * cache[key][0] + w[1] * cache[key][1]
+        return MatterSample(rho, np.full(len(points), 100.0), np.zeros((len(points), 3)))
+
+    def body(i, weights):
+        return Body(center=centers[i], surface_radius=star.radius,
+                    support_radius=star.radius, weights=weights)
+
+    solver = SpectralSolver(SpectralSolver.Options(**_GRID))
+    binary = Layout(bodies=(body(0, np.array([1.0, 0.0])), body(1, np.array([0.0, 1.0]))),
+                    symmetry="equatorial")
+    singles = [Layout(bodies=(body(i, None),), symmetry="equatorial") for i in (0, 1)]
+    alone = [_one_star(sampler, i) for i in (0, 1)]
+    ctx = {"solver": solver, "eos": eos, "sampler": sampler, "binary": binary,
+           "singles": singles, "alone": alone}
+    m = _binary_run(ctx)
+    ctx["extra"] = {"iterations": m.record.iterations,
+                    "mass_surface_vs_volume": abs(m.globals["adm_mass_surface"]
+                                                  / m.globals["adm_mass_volume"] - 1)}
+    return ctx
+
+
+def _one_star(sampler, i):
+    w = np.eye(2)[i]
+    return lambda points, weights=None: sampler(points, w)
+
+
+def _binary_run(ctx):
+    return ctx["solver"].solve(ctx["sampler"], ctx["eos"], ctx["binary"])
+
+
+def _two_single_solves(ctx):
+    return [ctx["solver"].solve(s, ctx["eos"], lay)
+            for s, lay in zip(ctx["alone"], ctx["singles"])]
+
+
 # ---- evaluation at points -------------------------------------------------------------
 def _eval_setup(gradient: bool, n_points: int = 100_000, n_fields: int = 20):
     d = _disc()
@@ -199,6 +255,10 @@ def benchmarks():
         Benchmark("spectral.cf_tov.warm", dict(grid, perturbation="rho x1.001, shift 1e-3 R"),
                   _tov_setup, _tov_warm, _two_field_poisson, "one two-field Poisson solve",
                   threads=1),
+        Benchmark("spectral.cf_binary", dict(grid, sets=2, separation="24 (2.95 r_s)",
+                                             symmetry="equatorial"),
+                  _binary_setup, _binary_run, _two_single_solves,
+                  "the two stars solved alone (one set each, cold)", threads=1),
     ]
     return out
 
