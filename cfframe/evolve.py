@@ -36,7 +36,7 @@ from .interfaces import Metric, MetricAtPoints, ParticleState
 from .io.checkpoint import read_checkpoint, write_checkpoint
 from .io.snapshots import snapshot_name, write_snapshot
 from .io.timeseries import TimeSeries
-from .layout import compute_layout
+from .layout import compute_layout, layout_changed, layout_from_tree, layout_to_tree
 from .numerics.threads import blas_threads, numba_threads
 from .options import options_to_dict
 from .scene import Scene
@@ -115,6 +115,7 @@ class Run:
         self.units = Units(scene.run.mass_unit_msun)
         self.symmetry = scene.run.symmetry
         self.timeseries = TimeSeries()
+        self.layout = None  # the last step's layout (checkpointed)
         self.status: int | None = None
         self.message: str = ""
         self.headline: dict[str, Any] = {}
@@ -215,6 +216,7 @@ class Run:
         self.step = 0
         self.dt_prev = 0.0
         self.next_output_time = 0.0
+        self.layout = None
 
     # ---------------------------------------------------------------- checkpoint
     def checkpoint_tree(self) -> dict[str, Any]:
@@ -234,6 +236,7 @@ class Run:
             "backreaction": self.backreaction.extra_state(),
             "metric": metric_state if metric_state is not None else {"none": 1},
             "metric_at_particles": _metric_at_to_tree(self.metric_at_prev),
+            "layout": layout_to_tree(self.layout) if self.layout is not None else {"none": 1},
             "timeseries": self.timeseries.arrays(),
             "analysis": self.analysis.state() if self.analysis is not None else {},
         }
@@ -271,6 +274,8 @@ class Run:
                                  "checkpoint: the first solve after resume starts cold, so "
                                  "the continuation is not bit-identical")
         self.metric_at_prev = _metric_at_from_tree(tree["metric_at_particles"])
+        lstate = tree.get("layout", {})
+        self.layout = None if (not lstate or "none" in lstate) else layout_from_tree(lstate)
         ts = tree.get("timeseries", {})
         self.timeseries = TimeSeries.from_arrays(ts) if ts else TimeSeries()
         if self.analysis is not None:
@@ -303,13 +308,22 @@ class Run:
         r = self.scene.run
         return self.t >= r.t_end * (1 - _EPS) - _EPS or self.step >= r.max_steps
 
+    def _layout(self):
+        """This step's layout from the particles; a change of the number of bodies is
+        reported to the ``cfframe_layout_changed`` hook before the solve on it."""
+        layout = compute_layout(self.hydro, self.symmetry)
+        if layout_changed(self.layout, layout):
+            self.pm.hook.cfframe_layout_changed(run=self, before=self.layout, after=layout)
+        self.layout = layout
+        return layout
+
     def observe(self) -> tuple[StepInfo, np.ndarray]:
         """Steps 1-4 up to the accelerations and diagnostics at the current state."""
         wall0 = time.perf_counter()
         self.field_iterations_step = 0
         self.field_wall_step = 0.0
         self.hydro.prepare(self.metric_at_prev)
-        layout = compute_layout(self.hydro, self.symmetry)
+        layout = self._layout()
         metric = self._solve(layout)
         m_at = self._metric_at_particles(metric)
         if self.step == 0 and not getattr(self, "_initial_metric_given", True) \
@@ -370,7 +384,7 @@ class Run:
         """Steps 4-5: kick, re-solve, velocities, drift."""
         dt = self.choose_dt(info.metric_at)
         self.hydro.kick(0.5 * (self.dt_prev + dt), acc)
-        layout = compute_layout(self.hydro, self.symmetry)
+        layout = self._layout()
         metric2 = self._solve(layout)
         m_at2 = self._metric_at_particles(metric2)
         v = self.hydro.velocity(m_at2)

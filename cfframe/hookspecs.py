@@ -33,6 +33,14 @@ def cfframe_step_end(run, step) -> None:
 
 
 @hookspec
+def cfframe_layout_changed(run, before, after) -> None:
+    """The number of bodies changed this step (e.g. the binary -> single switch of a
+    merger): ``before`` and ``after`` are :class:`cfframe.interfaces.Layout`; called before
+    the first solve on the new layout (``run.metric`` is still the last one on the old);
+    nothing returned."""
+
+
+@hookspec
 def cfframe_snapshot_written(run, path) -> None:
     """A snapshot file was written at ``path``; nothing returned."""
 

@@ -14,7 +14,8 @@ import numpy as np
 from .interfaces import Body, Layout
 from .options import option
 
-__all__ = ["LayoutOptions", "compute_layout", "single_body"]
+__all__ = ["LayoutOptions", "compute_layout", "single_body", "layout_to_tree",
+           "layout_from_tree", "layout_changed"]
 
 
 @dataclass(frozen=True)
@@ -56,3 +57,42 @@ def compute_layout(hydro, symmetry: str = "none", options: LayoutOptions | None 
     body = single_body(state.positions, state.masses, state.smoothing_length, rho_star,
                        symmetry=symmetry, options=options)
     return Layout(bodies=(body,), symmetry=symmetry)
+
+
+def layout_to_tree(layout: Layout) -> dict:
+    """The layout as arrays and scalars (checkpoints): bodies, symmetry, frame."""
+    bodies = {}
+    for i, b in enumerate(layout.bodies):
+        d = {"center": np.asarray(b.center, dtype=float), "surface_radius": b.surface_radius,
+             "support_radius": b.support_radius, "angle": b.angle}
+        if b.axes is not None:
+            d["axes"] = np.asarray(b.axes, dtype=float)
+        if b.weights is not None:
+            d["weights"] = np.asarray(b.weights, dtype=float)
+        bodies[str(i)] = d
+    return {"bodies": bodies, "symmetry": layout.symmetry,
+            "frame_angle": layout.frame_angle,
+            "frame_center": np.asarray(layout.frame_center, dtype=float)}
+
+
+def layout_from_tree(tree: dict) -> Layout:
+    """Inverse of :func:`layout_to_tree` (exact: the same arrays and floats)."""
+    bodies = []
+    for key in sorted(tree["bodies"], key=int):
+        d = tree["bodies"][key]
+        bodies.append(Body(center=np.asarray(d["center"], dtype=float),
+                           surface_radius=float(d["surface_radius"]),
+                           support_radius=float(d["support_radius"]),
+                           axes=None if "axes" not in d else np.asarray(d["axes"], dtype=float),
+                           angle=float(d["angle"]),
+                           weights=None if "weights" not in d
+                           else np.asarray(d["weights"], dtype=float)))
+    sym = tree["symmetry"]
+    sym = sym.decode() if isinstance(sym, bytes) else str(sym)
+    return Layout(bodies=tuple(bodies), symmetry=sym, frame_angle=float(tree["frame_angle"]),
+                  frame_center=np.asarray(tree["frame_center"], dtype=float))
+
+
+def layout_changed(before: Layout | None, after: Layout) -> bool:
+    """True when the number of bodies changes (binary -> single, or the reverse)."""
+    return before is not None and len(before.bodies) != len(after.bodies)
