@@ -22,6 +22,7 @@ import numpy as np
 
 from .analysis import Analysis
 from .options import option
+from .records import Symmetry
 
 __all__ = ["TOVStarAnalysis", "fit_oscillation_period", "relative_errors"]
 
@@ -109,7 +110,7 @@ class TOVStarAnalysis(Analysis):
                 continue
             c = (step.state.masses[:, None] * step.state.positions).sum(0) / \
                 step.state.masses.sum()
-            if run.symmetry in ("equatorial", "spherical"):
+            if Symmetry.of(run.symmetry).mirror:
                 c[2] = 0.0
             r = np.linalg.norm(step.state.positions - c, axis=1)
             self.snapshots[label] = {"t": np.array(step.t), "r": r,

@@ -40,6 +40,7 @@ from typing import Any
 import numpy as np
 
 from .interfaces import Body, Layout, MatterSample
+from .records import Symmetry
 
 __all__ = ["PROBLEMS", "problem_names", "solve_problem", "compare", "write_chart",
            "format_markdown", "format_table"]
@@ -60,7 +61,7 @@ def _probe_points(radius: float, n: int = 2000, seed: int = 3, symmetry: str = "
     d /= np.linalg.norm(d, axis=1)[:, None]
     r = radius * rng.uniform(0, 1, n) ** (1 / 3)
     pts = d * r[:, None]
-    if symmetry in ("equatorial", "spherical"):
+    if Symmetry.of(symmetry).mirror:
         pts[:, 2] = np.abs(pts[:, 2])
     return pts
 

@@ -12,13 +12,14 @@ from __future__ import annotations
 import numpy as np
 
 from .interfaces import EquationOfState, Metric, MetricAtPoints, ParticleState
+from .records import Symmetry
 
 __all__ = ["angular_momentum_particles", "adm_mass_particles", "core_diagnostics", "mirrored"]
 
 
 def mirrored(state: ParticleState, symmetry: str):
     """Positions, momenta and masses including mirror images under equatorial symmetry."""
-    if symmetry not in ("equatorial", "spherical"):
+    if not Symmetry.of(symmetry).mirror:
         return state.positions, state.u_tilde, state.masses
     flip = np.array([1.0, 1.0, -1.0])
     x = np.concatenate([state.positions, state.positions * flip])

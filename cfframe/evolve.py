@@ -39,6 +39,7 @@ from .io.timeseries import TimeSeries
 from .layout import compute_layout, layout_changed, layout_from_tree, layout_to_tree
 from .numerics.threads import blas_threads, numba_threads
 from .options import options_to_dict
+from .records import Symmetry
 from .scene import Scene
 from .units import Units
 from .version import __version__
@@ -113,7 +114,7 @@ class Run:
         self.overwrite = overwrite
         self.pm = plugin_manager or registry.plugin_manager()
         self.units = Units(scene.run.mass_unit_msun)
-        self.symmetry = scene.run.symmetry
+        self.symmetry = Symmetry.of(scene.run.symmetry)
         self.timeseries = TimeSeries()
         self.layout = None  # the last step's layout (checkpointed)
         self.status: int | None = None

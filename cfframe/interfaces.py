@@ -46,6 +46,7 @@ from .records import (
     MetricAtPoints,
     ParticleState,
     SolveRecord,
+    Symmetry,
 )
 
 __all__ = [
@@ -58,6 +59,7 @@ __all__ = [
     "Layout",
     "Body",
     "DomainSet",
+    "Symmetry",
     "Discretization",
     "FieldEvaluator",
     "MetricAtPoints",
@@ -216,8 +218,8 @@ class Discretization(abc.ABC):
     #: (3,) expansion centre of the nodes (the body's centre of mass for a domain set
     #: centred on a star, the grid or mesh centre otherwise).
     center: np.ndarray = _ORIGIN
-    #: "none", "equatorial" or "spherical": what the nodes assume.
-    symmetry: str = "none"
+    #: what the nodes assume (:class:`Symmetry`, or its name as a string).
+    symmetry: Symmetry = Symmetry.NONE
     #: Radius at which far-field surface integrals (Eqs. 41, 43) are taken; ``inf`` for a
     #: method that covers all space and evaluates at infinity exactly.
     far_radius: float = np.inf

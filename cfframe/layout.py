@@ -13,6 +13,7 @@ import numpy as np
 
 from .interfaces import Body, Layout
 from .options import option
+from .records import Symmetry
 
 __all__ = ["LayoutOptions", "compute_layout", "single_body", "layout_to_tree",
            "layout_from_tree", "layout_changed"]
@@ -36,7 +37,7 @@ def single_body(positions, masses, smoothing_length, rho_star=None, *, symmetry=
     x = np.asarray(positions, dtype=float)
     m = np.asarray(masses, dtype=float)
     center = (m[:, None] * x).sum(0) / m.sum()
-    if symmetry in ("equatorial", "spherical"):
+    if Symmetry.of(symmetry).mirror:
         center[2] = 0.0
     r = np.linalg.norm(x - center, axis=1)
     if rho_star is not None and len(r):

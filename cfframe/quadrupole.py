@@ -39,6 +39,8 @@ from collections.abc import Callable
 
 import numpy as np
 
+from .records import Symmetry
+
 __all__ = [
     "stf",
     "ROTATION_GENERATOR_Z",
@@ -349,11 +351,9 @@ def step_quadrupole(masses, positions, velocities, rho_tilde=1.0, rho2_moment=No
                          + ", ".join(sorted(OMEGA_ESTIMATORS)))
     q1 = particle_quadrupole(masses, positions, rho_tilde)
     q1_dot = particle_quadrupole_dot(masses, positions, velocities, rho_tilde)
-    if symmetry in ("equatorial", "spherical"):
+    if Symmetry.of(symmetry).mirror:
         for q in (q1, q1_dot):
             q[0, 2] = q[2, 0] = q[1, 2] = q[2, 1] = 0.0
-    elif symmetry != "none":
-        raise ValueError(f"symmetry {symmetry!r} unknown; allowed: none, equatorial, spherical")
     if rho2_moment is None:
         q2 = np.zeros((3, 3))
     else:

@@ -8,6 +8,7 @@ Conventions (units, shapes, index order) are those of :mod:`cfframe.interfaces`.
 from __future__ import annotations
 
 import dataclasses
+import enum
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
@@ -15,6 +16,7 @@ from typing import Any
 import numpy as np
 
 __all__ = [
+    "Symmetry",
     "EOSState",
     "ParticleState",
     "MatterSample",
@@ -26,6 +28,63 @@ __all__ = [
     "SolveRecord",
     "BackReactionResult",
 ]
+
+
+# ----------------------------------------------------------------------------------------
+# Symmetry
+# ----------------------------------------------------------------------------------------
+class Symmetry(enum.StrEnum):
+    """What a run, a layout or a discretization assumes about the matter and the fields.
+
+    A :class:`enum.StrEnum`: a member equals its name as a string (``Symmetry.EQUATORIAL ==
+    "equatorial"``), so scene files, option values and outputs keep the plain names, while
+    the code asks the record what a symmetry means instead of interpreting the string:
+
+    ============  ======  ======  ===============  =====================================
+    member        mirror  images  vector parity    fields
+    ============  ======  ======  ===============  =====================================
+    NONE          no      1       (+1, +1, +1)     full 3D
+    EQUATORIAL    z -> -z 2       (+1, +1, -1)     z >= 0 half; z components odd
+    SPHERICAL     z -> -z 2       (+1, +1, -1)     l = 0 only; vectors radial
+    ============  ======  ======  ===============  =====================================
+
+    Under a mirror the particles stored are the z >= 0 half and their mirror images stand
+    for the other half (``images`` bodies of matter per stored particle).
+    """
+
+    NONE = "none"
+    EQUATORIAL = "equatorial"
+    SPHERICAL = "spherical"
+
+    @classmethod
+    def of(cls, value) -> Symmetry:
+        """The member for ``value`` (a member or its name); ValueError naming the allowed
+        names otherwise."""
+        try:
+            return cls(value)
+        except ValueError:
+            raise ValueError(f"symmetry = {value!r}: allowed values are "
+                             f"{', '.join(repr(m.value) for m in cls)}") from None
+
+    @property
+    def mirror(self) -> bool:
+        """True when z -> -z is a symmetry (the stored particles and nodes have z >= 0)."""
+        return self is not Symmetry.NONE
+
+    @property
+    def spherical(self) -> bool:
+        """True for l = 0 only (vectors radial, no angular structure)."""
+        return self is Symmetry.SPHERICAL
+
+    @property
+    def images(self) -> int:
+        """Copies of the stored matter the symmetry stands for (2 under a mirror)."""
+        return 2 if self.mirror else 1
+
+    @property
+    def vector_parity(self) -> tuple[int, int, int]:
+        """z-parity of the Cartesian components of a vector under the mirror."""
+        return (1, 1, -1) if self.mirror else (1, 1, 1)
 
 
 # ----------------------------------------------------------------------------------------
@@ -146,15 +205,19 @@ class Layout:
     """Where the matter is this step, computed from the particles (cfframe/layout.py).
 
     bodies : one :class:`Body` for a single star, two for a binary
-    symmetry : "none", "equatorial" (z -> -z) or "spherical" (l = 0 only)
+    symmetry : a :class:`Symmetry` (given as a member or its name): NONE, EQUATORIAL
+        (z -> -z) or SPHERICAL (l = 0 only)
     frame_angle : rotation angle phi' of the binary frame (Eq. 25), 0 for one body
     frame_center : (3,) origin of the rotated frame (Eq. 26)
     """
 
     bodies: tuple[Body, ...]
-    symmetry: str = "none"
+    symmetry: Symmetry = Symmetry.NONE
     frame_angle: float = 0.0
     frame_center: np.ndarray = field(default_factory=lambda: np.zeros(3))
+
+    def __post_init__(self):
+        object.__setattr__(self, "symmetry", Symmetry.of(self.symmetry))
 
     @property
     def kind(self) -> str:

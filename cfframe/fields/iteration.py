@@ -34,7 +34,7 @@ from ..errors import FieldSolveError
 from ..interfaces import Discretization
 from ..numerics.threads import blas_threads
 from ..physics import cf
-from ..records import DomainSet, SolveRecord
+from ..records import DomainSet, SolveRecord, Symmetry
 from .acceleration import make_accelerator
 from .evaluators import ZeroEvaluator, stack_evaluators
 from .metric import (
@@ -261,15 +261,15 @@ def volume_moment(disc, f) -> np.ndarray:
     w = np.asarray(disc.volume_weights) * f
     c = np.asarray(disc.center, dtype=float).reshape(3)
     y = np.asarray(disc.nodes) - c
-    sym = disc.symmetry
+    sym = Symmetry.of(disc.symmetry)
     M0 = w.sum()
-    if sym == "spherical":
+    if sym.spherical:
         I = np.eye(3) * (w * np.einsum("qi,qi->q", y, y)).sum() / 3.0
         D = np.zeros(3)
     else:
         I = np.einsum("q,qk,ql->kl", w, y, y)
         D = w @ y
-        if sym == "equatorial":
+        if sym.mirror:
             I[0, 2] = I[2, 0] = I[1, 2] = I[2, 1] = 0.0
             D[2] = 0.0
     return I + np.outer(c, D) + np.outer(D, c) + M0 * np.outer(c, c)
@@ -398,7 +398,7 @@ def _sample(disc, sampler, opts, weights):
     """The matter at the set's nodes (angular average about its centre under spherical
     symmetry, :mod:`.sampling`)."""
     nodes = np.asarray(disc.nodes)
-    if disc.symmetry == "spherical" and opts.spherical_directions > 1:
+    if Symmetry.of(disc.symmetry).spherical and opts.spherical_directions > 1:
         return spherical_average(sampler, nodes, disc.center, opts.spherical_directions,
                                  weights)
     return sampler(nodes, weights)

@@ -12,6 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..physics import cf
+from ..records import Symmetry
 from .vector_poisson import vector_kwargs
 
 __all__ = ["sphere_average_r_f", "sphere_points", "far_field", "adm_mass_surface",
@@ -30,7 +31,7 @@ def sphere_points(disc, n_theta: int = 24, n_phi: int = 48):
         raise NotImplementedError(f"{type(disc).__name__} covers all space "
                                   f"(far_radius = inf) but does not override far_field")
     x, w = np.polynomial.legendre.leggauss(n_theta)
-    if disc.symmetry != "none":
+    if Symmetry.of(disc.symmetry).mirror:
         keep = x > 0
         x, w = x[keep], 2.0 * w[keep]
     phi = 2.0 * np.pi * np.arange(n_phi) / n_phi
@@ -77,10 +78,11 @@ def linear_momentum(disc, shift_source, fraction=None) -> np.ndarray:
     if fraction is not None:
         w = w * fraction
     P = -(w @ S) / (16.0 * np.pi)
-    if disc.symmetry == "equatorial":
-        P[2] = 0.0
-    elif disc.symmetry == "spherical":
+    sym = Symmetry.of(disc.symmetry)
+    if sym.spherical:
         P[:] = 0.0
+    elif sym.mirror:
+        P[2] = 0.0
     return P
 
 
@@ -165,9 +167,9 @@ def angular_momentum_at_radius(metric, disc, n_theta: int = 24, n_phi: int = 48)
     Kn = np.einsum("akl,al->ak", K, n)
     J = ((at.conformal_factor**5)[:, None] * np.cross(pts, Kn) * wts[:, None]).sum(0) \
         / (8.0 * np.pi)
-    sym = disc.symmetry
-    if sym == "equatorial":
-        J[:2] = 0.0
-    elif sym == "spherical":
+    sym = Symmetry.of(disc.symmetry)
+    if sym.spherical:
         J[:] = 0.0
+    elif sym.mirror:
+        J[:2] = 0.0
     return J

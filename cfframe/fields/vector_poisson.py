@@ -20,6 +20,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..records import Symmetry
+
 __all__ = ["solve_vector_poisson", "vector_kwargs", "apply_vector_operator"]
 
 
@@ -30,7 +32,7 @@ def vector_kwargs(disc) -> dict:
     under equatorial symmetry; vectors are radial under spherical symmetry); without a
     symmetry the representation of a vector component is that of a scalar.
     """
-    return {"vector": True} if disc.symmetry != "none" else {}
+    return {"vector": True} if Symmetry.of(disc.symmetry).mirror else {}
 
 
 def _center(disc) -> np.ndarray:
@@ -75,7 +77,7 @@ def apply_vector_operator(disc, field) -> np.ndarray:
     Only for a discretization without symmetry: the derivative fields d_i N^j are neither
     scalars nor vectors under a reflection.
     """
-    if disc.symmetry != "none":
+    if Symmetry.of(disc.symmetry).mirror:
         raise NotImplementedError("apply_vector_operator: use a discretization without symmetry")
     N = np.asarray(field, dtype=float)
     dN = disc.gradient(N)  # (3, q, 3): [j, q, i] = d_i N^j

@@ -34,6 +34,7 @@ from typing import Any
 import numpy as np
 
 from ..interfaces import HydroScheme, ParticleState
+from ..records import Symmetry
 
 __all__ = ["LatticeResult", "hcp_points", "hcp_periodic", "hcp_number_density",
            "build_lattice", "spacing_for_count"]
@@ -141,7 +142,7 @@ def _region(radius, center, bounds, symmetry):
         lower, upper = center - radius, center + radius
     else:
         raise ValueError("build_lattice: give a radius or bounds for the lattice region")
-    if symmetry in ("equatorial", "spherical"):
+    if Symmetry.of(symmetry).mirror:
         lower = lower.copy()
         lower[2] = max(lower[2], 0.0)
     return center, lower, upper
@@ -225,9 +226,7 @@ def build_lattice(target_density: Callable[[np.ndarray], np.ndarray], *,
 
         raise SceneError("build_lattice: no hydro scheme given (hydro=...: the scheme whose "
                          "density estimate the masses are fitted to)")
-    if symmetry not in ("none", "equatorial", "spherical"):
-        raise ValueError(f"build_lattice: unknown symmetry {symmetry!r}")
-    mirror = symmetry != "none"
+    mirror = Symmetry.of(symmetry).mirror
     center, lower, upper = _region(radius, center, bounds, symmetry)
     if spacing is None:
         if n_particles is None:

@@ -38,7 +38,9 @@ def write_tree(group: h5py.Group, tree: dict[str, Any]) -> None:
             sub.attrs["list_len"] = len(value)
             for i, v in enumerate(value):
                 sub.create_dataset(str(i), data=v)
-        elif isinstance(value, (bool, int, float, str, np.integer, np.floating, np.bool_)):
+        elif isinstance(value, str):
+            group.attrs[key] = str(value)  # a plain str: h5py takes no str subclass (enums)
+        elif isinstance(value, (bool, int, float, np.integer, np.floating, np.bool_)):
             group.attrs[key] = value
         else:
             group.attrs[f"json:{key}"] = json.dumps(jsonable(value))

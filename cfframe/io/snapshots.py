@@ -84,7 +84,7 @@ def write_snapshot(path, *, time: float, step: int, state: ParticleState,
         for flag in ("Flag_Sfr", "Flag_Cooling", "Flag_Feedback", "Flag_StellarAge",
                      "Flag_Metals", "Flag_Entropy_ICs"):
             h.attrs[flag] = 0
-        h.attrs["Symmetry"] = symmetry
+        h.attrs["Symmetry"] = str(symmetry)  # a plain str (h5py takes no str subclass)
         h.attrs["Code"] = "cfframe"
         g = f.create_group("PartType0")
         put(g, "ParticleIDs", state.ids, "stable particle identifier")
