@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from .interfaces import EquationOfState, Metric, MetricAtPoints, ParticleState
-from .records import Symmetry
+from .records import ParticleQuantities, Symmetry
 
 __all__ = ["angular_momentum_particles", "adm_mass_particles", "core_diagnostics", "mirrored"]
 
@@ -48,8 +48,8 @@ def rho_tilde_at_particles(hydro, eos: EquationOfState, metric_at: MetricAtPoint
     """rho~ = rho_1 / rho_* at the particles (Eq. 42), from the hydro's particle state."""
     from .physics import cf
 
-    q = hydro.particle_quantities()
-    gamma_n, rho = q.get("lorentz_factor"), q.get("rho")
+    q = ParticleQuantities.of(hydro.particle_quantities())
+    gamma_n, rho = q.lorentz_factor, q.rho
     if gamma_n is None or rho is None:
         return None
     state = eos.evaluate(rho, hydro.state().entropy)
@@ -65,8 +65,7 @@ def core_diagnostics(*, state: ParticleState, hydro, eos: EquationOfState, metri
     With ``velocities`` (v^i at the observed time) the quadrupole diagnostics of
     :func:`cfframe.quadrupole.step_quadrupole` are added (Eqs. 48-53, 96, 97).
     """
-    q = hydro.particle_quantities()
-    rho_star = q.get("rho_star")
+    rho_star = ParticleQuantities.of(hydro.particle_quantities()).rho_star
     rho_tilde = rho_tilde_at_particles(hydro, eos, metric_at)
     g = metric.globals
     gw = {}

@@ -39,7 +39,7 @@ from .io.timeseries import TimeSeries
 from .layout import compute_layout, layout_changed, layout_from_tree, layout_to_tree
 from .numerics.threads import blas_threads, numba_threads
 from .options import options_to_dict
-from .records import Symmetry
+from .records import ParticleQuantities, Symmetry
 from .scene import Scene
 from .units import Units
 from .version import __version__
@@ -348,8 +348,8 @@ class Run:
         final = self._is_final()
         output = final or self.t >= self.next_output_time * (1 - _EPS) - _EPS
         state.u_tilde = u_sync
-        quantities = {k: np.array(v, copy=True)
-                      for k, v in self.hydro.particle_quantities().items()}
+        quantities = {k: np.array(v, copy=True) for k, v in
+                      ParticleQuantities.of(self.hydro.particle_quantities()).items()}
         quantities["lorentz_factor"] = gamma_sync
         info = StepInfo(step=self.step, t=self.t, dt=0.0, row=row, output=output, final=final,
                         metric=metric, metric_at=m_at, velocities=vel_sync, u_tilde=u_sync,
@@ -361,8 +361,7 @@ class Run:
         return info, acc
 
     def _synchronised_kinematics(self, state, m_at, u_sync):
-        q = self.hydro.particle_quantities()
-        rho_star = q.get("rho_star")
+        rho_star = ParticleQuantities.of(self.hydro.particle_quantities()).rho_star
         if rho_star is None:
             return np.ones(state.n), self.hydro.velocity(m_at)
         from .physics import cf
@@ -479,7 +478,8 @@ class Run:
                         m_at = self.metric.at(np.array(self.hydro.positions))
                 path = self.out_dir / snapshot_name(self.snapshot_index)
                 write_snapshot(path, time=self.t, step=self.step, state=state,
-                               quantities=self.hydro.particle_quantities(), metric=m_at,
+                               quantities=dict(ParticleQuantities.of(
+                                   self.hydro.particle_quantities())), metric=m_at,
                                symmetry=self.symmetry, provenance=self.provenance())
                 self.snapshot_index += 1
                 self.pm.hook.cfframe_snapshot_written(run=self, path=path)

@@ -44,6 +44,7 @@ from .records import (
     MatterSample,
     MatterSampler,
     MetricAtPoints,
+    ParticleQuantities,
     ParticleState,
     SolveRecord,
     Symmetry,
@@ -53,6 +54,7 @@ __all__ = [
     "EOSState",
     "EquationOfState",
     "ParticleState",
+    "ParticleQuantities",
     "MatterSample",
     "MatterSampler",
     "HydroScheme",
@@ -424,13 +426,14 @@ class HydroScheme(Component):
     def timestep(self, metric: MetricAtPoints) -> float:
         """The largest stable time step (CFL) for the current state."""
 
-    def particle_quantities(self) -> dict[str, np.ndarray]:
-        """Per-particle derived quantities for snapshots and diagnostics, storage order.
-
-        Keys (where available): ``rho_star``, ``pressure``, ``lorentz_factor``,
-        ``enthalpy``, ``rho``.
+    def particle_quantities(self) -> ParticleQuantities:
+        """Per-particle derived quantities for snapshots and diagnostics, storage order:
+        a :class:`ParticleQuantities` (rho_star, pressure, lorentz_factor, enthalpy, rho,
+        each None where the scheme has none; scheme-specific arrays in ``extra``).  The
+        empty record before the first ``prepare``.  (A plain mapping of those names is
+        accepted too: the core reads it through :meth:`ParticleQuantities.of`.)
         """
-        return {}
+        return ParticleQuantities()
 
     # -- services for initial data (optional) ------------------------------------------
     # The HCP lattice (cfframe.initial_data.lattice) fits particle masses to a target

@@ -13,7 +13,7 @@ import numpy as np
 
 from .interfaces import Body, Layout
 from .options import option
-from .records import Symmetry
+from .records import ParticleQuantities, Symmetry
 
 __all__ = ["LayoutOptions", "compute_layout", "single_body", "layout_to_tree",
            "layout_from_tree", "layout_changed"]
@@ -54,7 +54,7 @@ def single_body(positions, masses, smoothing_length, rho_star=None, *, symmetry=
 def compute_layout(hydro, symmetry: str = "none", options: LayoutOptions | None = None) -> Layout:
     """The layout of the hydro scheme's current particles (storage order throughout)."""
     state = hydro.state()
-    rho_star = hydro.particle_quantities().get("rho_star")
+    rho_star = ParticleQuantities.of(hydro.particle_quantities()).rho_star
     body = single_body(state.positions, state.masses, state.smoothing_length, rho_star,
                        symmetry=symmetry, options=options)
     return Layout(bodies=(body,), symmetry=symmetry)

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 import enum
-from collections.abc import Callable
+from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -21,6 +21,7 @@ __all__ = [
     "ParticleState",
     "MatterSample",
     "MatterSampler",
+    "ParticleQuantities",
     "Body",
     "Layout",
     "DomainSet",
@@ -168,6 +169,66 @@ class MatterSample:
     rho_star: np.ndarray
     entropy: np.ndarray
     u_tilde: np.ndarray
+
+
+@dataclass(frozen=True, eq=False)
+class ParticleQuantities(Mapping):
+    """Derived per-particle quantities of a hydro scheme, in its storage order.
+
+    The values of the scheme's last ``prepare`` (density at its positions, gamma_n and the
+    thermodynamics with the metric it was given).  Each field is ``(n,)`` or None where the
+    scheme does not provide it; ``extra`` holds scheme-specific arrays (e.g. neighbour
+    numbers).  It reads as a mapping of the fields that are present (``q["rho_star"]``,
+    ``q.get("rho")``, ``dict(q)``), so snapshot writers and older code see the same names;
+    the core uses the attributes and :meth:`require`.
+
+    rho_star : rho_* = gamma_n A^3 rho (Eq. 8), the SPH density
+    pressure : P
+    lorentz_factor : gamma_n = N u^0 (Eq. 12)
+    enthalpy : h = 1 + eps + P / rho
+    rho : the rest-frame rest-mass density
+    """
+
+    rho_star: np.ndarray | None = None
+    pressure: np.ndarray | None = None
+    lorentz_factor: np.ndarray | None = None
+    enthalpy: np.ndarray | None = None
+    rho: np.ndarray | None = None
+    extra: dict[str, np.ndarray] = field(default_factory=dict)
+
+    NAMES = ("rho_star", "pressure", "lorentz_factor", "enthalpy", "rho")
+
+    @classmethod
+    def of(cls, quantities) -> ParticleQuantities:
+        """The record from what a scheme returned: a record, or a mapping of names to
+        arrays (unknown names go to ``extra``); None is the empty record."""
+        if isinstance(quantities, ParticleQuantities):
+            return quantities
+        q = dict(quantities or {})
+        known = {k: q.pop(k) for k in cls.NAMES if k in q}
+        return cls(**known, extra=q)
+
+    def require(self, *names: str, who: str = "") -> None:
+        """Raise KeyError (one line, naming ``who`` and the first missing field) unless
+        every field in ``names`` is present."""
+        missing = [n for n in names if self.get(n) is None]
+        if missing:
+            raise KeyError(f"{who + ': ' if who else ''}the hydro scheme's particle quantities "
+                           f"lack {missing[0]!r} (present: {', '.join(self) or 'none'})")
+
+    def _present(self) -> dict[str, np.ndarray]:
+        out = {n: getattr(self, n) for n in self.NAMES if getattr(self, n) is not None}
+        out.update(self.extra)
+        return out
+
+    def __getitem__(self, key: str) -> np.ndarray:
+        return self._present()[key]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._present())
+
+    def __len__(self) -> int:
+        return len(self._present())
 
 
 #: ``sampler(points (m,3), weights (n,) or None) -> MatterSample``; ``weights`` are the

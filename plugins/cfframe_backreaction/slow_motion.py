@@ -43,7 +43,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cfframe.interfaces import BackReaction, BackReactionResult
+from cfframe.interfaces import BackReaction, BackReactionResult, ParticleQuantities
 from cfframe.options import option
 from cfframe.quadrupole import (
     FIFTH_DERIVATIVE_RULES,
@@ -93,12 +93,10 @@ class SlowMotion(BackReaction):
         if state.positions.shape != x.shape or not np.array_equal(state.positions, x):
             raise ValueError("slow_motion: hydro.state() is not in the storage order of "
                              "hydro.positions (positions differ)")
-        pq = hydro.particle_quantities()
-        missing = [k for k in ("lorentz_factor", "enthalpy", "rho", "pressure") if k not in pq]
-        if missing:
-            raise KeyError(f"slow_motion: hydro.particle_quantities() lacks {missing[0]!r}")
-        gamma = np.asarray(pq["lorentz_factor"], dtype=float).reshape(n)
-        enthalpy = np.asarray(pq["enthalpy"], dtype=float).reshape(n)
+        pq = ParticleQuantities.of(hydro.particle_quantities())
+        pq.require("lorentz_factor", "enthalpy", "rho", "pressure", who="slow_motion")
+        gamma = np.asarray(pq.lorentz_factor, dtype=float).reshape(n)
+        enthalpy = np.asarray(pq.enthalpy, dtype=float).reshape(n)
         lapse = np.asarray(metric_at.lapse, dtype=float).reshape(n)
 
         velocity = cf.coordinate_velocity(metric_at, state.u_tilde, gamma, enthalpy)
@@ -134,8 +132,8 @@ class SlowMotion(BackReaction):
         from cfframe.interfaces import EOSState
         from cfframe.physics import cf
 
-        rho = np.asarray(pq["rho"], dtype=float).reshape(gamma.shape)
-        pressure = np.asarray(pq["pressure"], dtype=float).reshape(gamma.shape)
+        rho = np.asarray(pq.rho, dtype=float).reshape(gamma.shape)
+        pressure = np.asarray(pq.pressure, dtype=float).reshape(gamma.shape)
         eps = enthalpy - 1.0 - pressure / rho
         # rho~ needs P, h (and rho); cs2 is not part of it: NaN here would surface as the
         # non-finite-quadrupole error of step_quadrupole, never silently

@@ -33,6 +33,7 @@ from cfframe.interfaces import (
     HydroScheme,
     MatterSample,
     MetricAtPoints,
+    ParticleQuantities,
     ParticleState,
 )
 from cfframe.options import option
@@ -173,7 +174,7 @@ class SPH(HydroScheme):
     def ids(self) -> np.ndarray:
         return self._ids
 
-    def particle_quantities(self) -> dict[str, np.ndarray]:
+    def particle_quantities(self) -> ParticleQuantities:
         """rho_star, pressure, lorentz_factor, enthalpy, rho (+ neighbour numbers), storage order.
 
         These are the values of the last :meth:`prepare` (density at its positions,
@@ -181,11 +182,13 @@ class SPH(HydroScheme):
         first prepare.
         """
         if not self._prepared:
-            return {}
-        return {"rho_star": self._rho_star.copy(), "pressure": self._pressure.copy(),
-                "lorentz_factor": self._gamma.copy(), "enthalpy": self._enthalpy.copy(),
-                "rho": self._rho.copy(), "n_neighbours": self._count.astype(float),
-                "n_neighbours_smoothed": self._smooth.copy()}
+            return ParticleQuantities()
+        return ParticleQuantities(
+            rho_star=self._rho_star.copy(), pressure=self._pressure.copy(),
+            lorentz_factor=self._gamma.copy(), enthalpy=self._enthalpy.copy(),
+            rho=self._rho.copy(),
+            extra={"n_neighbours": self._count.astype(float),
+                   "n_neighbours_smoothed": self._smooth.copy()})
 
     # ---------------------------------------------------------------- initial-data services
     # (HydroScheme's optional methods for the HCP lattice; they need no particles)

@@ -1,5 +1,6 @@
-"""The typed symmetry record (cfframe.records.Symmetry): what each symmetry means, parsed
-once, and equal to its name so scene files and outputs keep the plain strings."""
+"""Typed records of cfframe.records: the symmetry (what each one means, parsed once, equal
+to its name so scene files and outputs keep the plain strings) and the particle quantities
+of a hydro scheme (declared fields instead of a string-keyed dict)."""
 
 from __future__ import annotations
 
@@ -9,7 +10,7 @@ import numpy as np
 import pytest
 
 from cfframe.fields import volume_moment
-from cfframe.interfaces import Body, Layout, Symmetry
+from cfframe.interfaces import Body, Layout, ParticleQuantities, Symmetry
 
 
 def test_members_equal_their_names_and_say_what_they_mean():
@@ -62,3 +63,23 @@ def test_moments_use_the_symmetry_of_the_record_and_of_its_name():
         full = np.concatenate([d.nodes, d.nodes * [1, 1, -1]])
         np.testing.assert_allclose(M[0, 0], (full[:, 0] ** 2).sum(), rtol=1e-12)
         np.testing.assert_allclose(M[2, 2], (full[:, 2] ** 2).sum(), rtol=1e-12)
+
+
+def test_particle_quantities_from_a_mapping_and_as_one():
+    n = 4
+    q = ParticleQuantities.of({"rho_star": np.ones(n), "pressure": np.zeros(n),
+                               "n_neighbours": np.full(n, 50.0)})
+    assert q.rho_star is not None and q.rho is None and set(q.extra) == {"n_neighbours"}
+    assert list(q) == ["rho_star", "pressure", "n_neighbours"] and len(q) == 3
+    np.testing.assert_array_equal(q["n_neighbours"], 50.0)
+    assert q.get("enthalpy") is None
+    assert ParticleQuantities.of(q) is q
+    assert ParticleQuantities() == {} and ParticleQuantities.of(None) == {}
+
+
+def test_particle_quantities_require_names_the_missing_field():
+    q = ParticleQuantities(rho_star=np.ones(3))
+    q.require("rho_star")
+    with pytest.raises(KeyError, match="slow_motion: .* lack 'lorentz_factor' "
+                                       r"\(present: rho_star\)"):
+        q.require("rho_star", "lorentz_factor", who="slow_motion")
