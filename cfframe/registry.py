@@ -15,6 +15,7 @@ listed and loaded by the same code (:func:`available`, :func:`plugin_info`,
 from __future__ import annotations
 
 import functools
+import importlib
 import importlib.metadata as md
 from dataclasses import dataclass
 from typing import Any
@@ -27,7 +28,7 @@ from .options import build_options
 
 __all__ = ["GROUPS", "KIND_CLASSES", "EXTENSION_KINDS", "PluginInfo", "available",
            "plugin_info", "load", "load_object", "extension_names", "find_extension", "create",
-           "plugin_manager", "reset_caches"]
+           "plugin_manager", "reset_caches", "lazy_exports"]
 
 #: kind -> entry-point group
 GROUPS: dict[str, str] = {
@@ -186,3 +187,21 @@ def _plugin_manager() -> pluggy.PluginManager:
 def plugin_manager() -> pluggy.PluginManager:
     """The lifecycle plugin manager, with every ``cfframe`` entry point loaded (explicitly)."""
     return _plugin_manager()
+
+
+def lazy_exports(package: str, exports: dict[str, str]):
+    """A module ``__getattr__`` (PEP 562) for a plugin package's face.
+
+    ``exports`` maps each public name to the submodule that defines it (``".solver"``);
+    the submodule is imported on first access.  Importing the package itself then costs
+    nothing -- the plugin manager imports every plugin package for its hooks, so eager
+    re-exports in ``__init__`` cost each process 0.8 s (scipy for the fem and multigrid
+    solvers) -- and ``from cfframe_fem import FEMSolver`` still works.
+    """
+
+    def __getattr__(name: str):
+        if name in exports:
+            return getattr(importlib.import_module(exports[name], package), name)
+        raise AttributeError(f"module {package!r} has no attribute {name!r}")
+
+    return __getattr__
