@@ -169,7 +169,7 @@ class Run:
         self.backreaction = sc.backreaction.create()
         self.analysis = None
         if sc.analysis is not None:
-            from .analysis import get_analysis
+            from .analyses import get_analysis
 
             self.analysis = get_analysis(sc.analysis.kind)(sc.analysis.options)
 

@@ -7,7 +7,7 @@ through the same entry points as third-party packages (``pyproject.toml``).
 Two further groups hold the extensions a scene names by ``kind`` rather than by ``name``:
 initial-data builders (``cfframe.initial_data``, ``[initial_data] kind = "tov"``; see
 :mod:`cfframe.initial_data.registry`) and scene analyses (``cfframe.analyses``,
-``[analysis] kind = "tov_star"``; see :mod:`cfframe.analysis`).  They are discovered,
+``[analysis] kind = "tov_star"``; see :mod:`cfframe.analyses`).  They are discovered,
 listed and loaded by the same code (:func:`available`, :func:`plugin_info`,
 :func:`load_object`); their own modules check what they load.
 """
@@ -41,7 +41,7 @@ GROUPS: dict[str, str] = {
 }
 #: kinds that are not components (no ``Options``-configured class of a seam): loaded with
 #: :func:`load_object` and checked by :mod:`cfframe.initial_data.registry` /
-#: :mod:`cfframe.analysis`
+#: :mod:`cfframe.analyses`
 EXTENSION_KINDS = ("initial_data", "analysis")
 KIND_CLASSES: dict[str, type] = {
     "eos": EquationOfState,

@@ -327,7 +327,7 @@ def _initial_data(table: dict | None) -> InitialDataSpec:
 def _analysis(table: dict | None) -> AnalysisSpec | None:
     if table is None:
         return None
-    from .analysis import analysis_kinds, get_analysis
+    from .analyses import analysis_kinds, get_analysis
 
     available = analysis_kinds()
     table = dict(table)

@@ -5,8 +5,9 @@ from __future__ import annotations
 import pytest
 from conftest import STANDIN_SCENE, make_distribution
 
-from cfframe import analysis, registry
+from cfframe import registry
 from cfframe.analyses import DustCollapseAnalysis, TOVStarAnalysis
+from cfframe.analyses import base as analysis
 from cfframe.errors import PluginNotFoundError, SceneError
 from cfframe.scene import loads_scene
 
@@ -37,7 +38,7 @@ def test_third_party_analysis_by_entry_point(tmp_path, monkeypatch, standin):
     site = tmp_path / "an-site"
     site.mkdir()
     (site / "an_plugin.py").write_text(
-        "from cfframe.analysis import Analysis\n\n"
+        "from cfframe.analyses import Analysis\n\n"
         "class Counting(Analysis):\n"
         "    def finish(self, run):\n"
         "        return {'counted': 1.0}\n\n"

@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 from conftest import STANDIN_SCENE
 
-from cfframe import gw, gw_cli
+from cfframe import gw
+from cfframe.cli import gw as gw_cli
 from cfframe.cli import main as cfframe_main
 from cfframe.units import Units
 

@@ -29,8 +29,8 @@ the package face ``cfframe`` itself is matched exactly)::
     3  fields, layout, io, registry, progress,        the machinery built on the contracts
        diagnostics, quadrupole, testing,
        initial_data, scenes
-    4  scene, analysis, analyses, evolve, gw, bench   a run and what is measured on it
-    5  compare, envelopes, gw_cli, compare_cli, cli   drivers of many runs, command lines
+    4  scene, analyses, evolve, gw, bench             a run and what is measured on it
+    5  compare, envelopes, cli                        drivers of many runs, command lines
     6  cfframe (the package face)                     on top of everything
 
 A new core module without a layer fails ``test_every_core_module_has_a_layer``: add it
@@ -78,7 +78,6 @@ LAYERS: dict[str, int] = {
     "cfframe.scenes": 3,
     # 4: a run and what is measured on it
     "cfframe.scene": 4,
-    "cfframe.analysis": 4,
     "cfframe.analyses": 4,
     "cfframe.evolve": 4,
     "cfframe.gw": 4,
@@ -86,8 +85,6 @@ LAYERS: dict[str, int] = {
     # 5: drivers of many runs, command lines
     "cfframe.compare": 5,
     "cfframe.envelopes": 5,
-    "cfframe.gw_cli": 5,
-    "cfframe.compare_cli": 5,
     "cfframe.cli": 5,
     # 6: the package face
     "cfframe": 6,

@@ -23,8 +23,9 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from cfframe_flat.solver import FlatMetric  # noqa: E402
 
-from cfframe import gw, gw_cli  # noqa: E402
+from cfframe import gw  # noqa: E402
 from cfframe import quadrupole as qm  # noqa: E402
+from cfframe.cli import gw as gw_cli  # noqa: E402
 from cfframe.interfaces import MetricAtPoints, ParticleState  # noqa: E402
 from cfframe.registry import create  # noqa: E402
 from cfframe.units import Units  # noqa: E402

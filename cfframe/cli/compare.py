@@ -26,10 +26,10 @@ def add_parser(sub) -> None:
 
 
 def run(args) -> int:
-    from . import registry
-    from .compare import PROBLEMS, compare, compare_scene, format_table, write_chart
-    from .errors import SceneError
-    from .scene import builtin_scenes
+    from .. import registry
+    from ..compare import PROBLEMS, compare, compare_scene, format_table, write_chart
+    from ..errors import SceneError
+    from ..scene import builtin_scenes
 
     if args.list or not args.problem:
         for name, p in PROBLEMS.items():

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import EXIT_BAD_INPUT, EXIT_OK
+from ..errors import EXIT_BAD_INPUT, EXIT_OK
 
 __all__ = ["add_parser", "run", "main", "plot_strain", "plot_spectrum", "log_binned"]
 
@@ -69,7 +69,7 @@ def _fail(message: str) -> int:
 
 def run(args) -> int:
     """Execute ``cfframe gw`` for parsed ``args``; returns the exit code."""
-    from . import gw
+    from .. import gw
 
     run_dir = Path(args.run_dir)
     if not run_dir.is_dir():
@@ -78,7 +78,7 @@ def run(args) -> int:
     if not ts_path.is_file():
         return _fail(f"{ts_path}: no such file (not a run directory?)")
     try:
-        ts = gw.read_timeseries(ts_path)
+        ts = gw.read_gw_input(ts_path)
     except (OSError, ValueError) as exc:
         return _fail(str(exc))
     finite = np.all(np.isfinite(ts.quadrupole_dot), axis=(1, 2)) & np.isfinite(ts.t)
@@ -193,7 +193,7 @@ def plot_spectrum(result, chirp_mass: float, path, relations=None,
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from . import gw
+    from .. import gw
 
     x = result.f * chirp_mass
     info = result.info
@@ -246,7 +246,7 @@ def plot_spectrum(result, chirp_mass: float, path, relations=None,
 
 
 def main(argv=None) -> int:
-    """Stand-alone entry (``python -m cfframe.gw_cli RUN_DIR``)."""
+    """Stand-alone entry (``python -m cfframe.cli.gw RUN_DIR``)."""
     parser = argparse.ArgumentParser(prog="cfframe")
     sub = parser.add_subparsers(dest="command", required=True)
     add_parser(sub)

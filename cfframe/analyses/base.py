@@ -1,4 +1,4 @@
-"""Registry of scene analyses: per-scene comparisons, figures and headline numbers.
+"""The scene-analysis base class and its lookup by kind.
 
 An analysis is named in a scene's ``[analysis]`` table (``kind = "..."``) and follows the
 run: ``start(run)``, ``step(run, step)`` every step, ``finish(run) -> dict`` at the end,
@@ -12,8 +12,8 @@ rest of the ``[analysis]`` table) registered under its ``kind`` in the entry-poi
     [project.entry-points."cfframe.analyses"]
     my_comparison = "my_package.analysis:MyComparison"
 
-The built-ins (:mod:`cfframe.analyses`: ``tov_star``, ``dust_collapse``) are registered in
-cfframe's own ``pyproject.toml`` the same way; discovery and listing are
+The built-ins (:mod:`cfframe.analyses.tov_star`, :mod:`cfframe.analyses.dust_collapse`) are
+registered in cfframe's own ``pyproject.toml`` the same way; discovery and listing are
 :mod:`cfframe.registry`'s (kind ``"analysis"``).  :func:`register_analysis` adds one in
 this process only (tests); it shadows an installed entry point of the same name.
 """
@@ -75,7 +75,7 @@ def register_analysis(name: str):
 
 def analysis_kinds() -> list[str]:
     """Names of every analysis (installed entry points and in-process ones), sorted."""
-    from . import registry
+    from .. import registry
 
     return registry.extension_names(_KIND, _REGISTRY)
 
@@ -86,12 +86,12 @@ def get_analysis(name: str) -> type[Analysis]:
     Raises :class:`~cfframe.errors.PluginNotFoundError` (one line, the valid kinds) for an
     unknown name, :class:`TypeError` if the entry point is not an Analysis subclass.
     """
-    from . import registry
+    from .. import registry
 
     cls, origin = registry.find_extension(_KIND, name, _REGISTRY, "analysis")
     if not (isinstance(cls, type) and issubclass(cls, Analysis)):
         raise TypeError(f"entry point {origin} is not an Analysis subclass "
-                        "(cfframe.analysis.Analysis)")
+                        "(cfframe.analyses.Analysis)")
     return cls
 
 

@@ -1,15 +1,24 @@
-"""The ``cfframe`` command line: plugins, scenes, run, bench, gw, compare."""
+"""The ``cfframe`` command line: plugins, scenes, run, bench, gw, compare.
+
+The parser and :func:`main` (the ``cfframe`` console script, and ``python -m cfframe.cli``)
+live here; each command's handler lives in its own module: :mod:`.plugins`, :mod:`.scenes`,
+:mod:`.run`, :mod:`.bench`, and :mod:`.gw`, :mod:`.compare` (which also register their own
+arguments: ``add_parser(subparsers)`` and ``run(args) -> int``).
+"""
 
 from __future__ import annotations
 
 import argparse
 import importlib
-import json
 import sys
 import traceback
 
-from .errors import EXIT_BAD_INPUT, EXIT_INTERNAL, CFFrameError, SceneError
-from .version import __version__
+from ..errors import EXIT_BAD_INPUT, EXIT_INTERNAL, CFFrameError, SceneError
+from ..version import __version__
+from .bench import cmd_bench
+from .plugins import cmd_plugins
+from .run import cmd_run
+from .scenes import cmd_scenes
 
 EPILOG = """\
 exit codes:
@@ -24,72 +33,7 @@ exit codes:
 
 #: optional subcommands living in their own modules: module must define
 #: ``add_parser(subparsers)`` and ``run(args) -> int``
-_SUBCOMMAND_MODULES = {"cfframe.gw_cli": "gw", "cfframe.compare_cli": "compare"}
-
-
-def _cmd_plugins(args) -> int:
-    from .registry import plugin_info
-
-    infos = plugin_info()
-    if args.json:
-        print(json.dumps([i.as_dict() for i in infos], indent=2))
-        return 0
-    rows = [("group", "name", "distribution", "version", "object")]
-    rows += [(i.group, i.name, i.distribution, i.version, i.value) for i in infos]
-    widths = [max(len(r[c]) for r in rows) for c in range(5)]
-    for r in rows:
-        print("  ".join(v.ljust(w) for v, w in zip(r, widths)).rstrip())
-    return 0
-
-
-def _cmd_scenes(args) -> int:
-    from .scene import builtin_scenes
-
-    scenes = builtin_scenes()
-    if args.json:
-        print(json.dumps(scenes, indent=2))
-        return 0
-    w = max((len(n) for n in scenes), default=0)
-    for name, desc in scenes.items():
-        print(f"{name.ljust(w)}  {desc}")
-    return 0
-
-
-def _cmd_run(args) -> int:
-    from pathlib import Path
-
-    from .evolve import Run
-    from .scene import load_scene
-
-    scene = load_scene(args.scene, args.set or (), preset=args.preset)
-    out = Path(args.out) if args.out else Path("runs") / f"{scene.name}-{scene.preset}"
-    run = Run(scene, out, resume=args.resume, quiet=args.quiet, overwrite=args.overwrite)
-    status = run.execute()
-    for w in run.warnings:
-        print(f"cfframe: warning: {w}", file=sys.stderr)
-    if status != 0:
-        print(f"cfframe: {run.message}", file=sys.stderr)
-        print(f"cfframe: output (final snapshot, time series) in {out}", file=sys.stderr)
-        for k, v in run.headline.items():
-            print(f"  {k}: {_fmt(v)}")
-        return status
-    print(f"{scene.name} ({scene.preset}): {run.step} steps to t = {run.t:.6g} in "
-          f"{run.timeseries.arrays()['wall_time'][-1]:.1f} s; output in {out}")
-    for k, v in run.headline.items():
-        print(f"  {k}: {_fmt(v)}")
-    return 0
-
-
-def _fmt(v) -> str:
-    if isinstance(v, float):
-        return f"{v:.6g}"
-    return str(v)
-
-
-def _cmd_bench(args) -> int:
-    from .bench import main as bench_main
-
-    return bench_main(args.names, as_json=args.json, repeat=args.repeat, list_only=args.list)
+_SUBCOMMAND_MODULES = {"cfframe.cli.gw": "gw", "cfframe.cli.compare": "compare"}
 
 
 def build_parser() -> tuple[argparse.ArgumentParser, dict]:
@@ -104,11 +48,11 @@ def build_parser() -> tuple[argparse.ArgumentParser, dict]:
     sp = sub.add_parser("plugins", help="installed components, initial-data kinds and "
                         "analyses (group, name, distribution, version)")
     sp.add_argument("--json", action="store_true", help="machine-readable list")
-    handlers["plugins"] = _cmd_plugins
+    handlers["plugins"] = cmd_plugins
 
     sp = sub.add_parser("scenes", help="built-in scenes, one line each")
     sp.add_argument("--json", action="store_true")
-    handlers["scenes"] = _cmd_scenes
+    handlers["scenes"] = cmd_scenes
 
     sp = sub.add_parser("run", help="evolve a scene", epilog=EPILOG,
                         formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -123,7 +67,7 @@ def build_parser() -> tuple[argparse.ArgumentParser, dict]:
     sp.add_argument("--resume", action="store_true", help="continue from DIR/checkpoint.h5")
     sp.add_argument("--overwrite", action="store_true", help="replace an existing run in DIR")
     sp.add_argument("--quiet", action="store_true", help="no progress bar")
-    handlers["run"] = _cmd_run
+    handlers["run"] = cmd_run
 
     sp = sub.add_parser("bench", help="benchmarks of the hot paths, each beside a baseline "
                         "measured in the same process")
@@ -131,7 +75,7 @@ def build_parser() -> tuple[argparse.ArgumentParser, dict]:
     sp.add_argument("--json", action="store_true", help="print a JSON list of records")
     sp.add_argument("--repeat", type=int, default=5, help="repeats per timing (median)")
     sp.add_argument("--list", action="store_true", help="list the registered benchmarks")
-    handlers["bench"] = _cmd_bench
+    handlers["bench"] = cmd_bench
 
     for modname, command in _SUBCOMMAND_MODULES.items():
         try:
@@ -166,6 +110,3 @@ def main(argv=None) -> int:
         traceback.print_exc()
         return EXIT_INTERNAL
 
-
-if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())

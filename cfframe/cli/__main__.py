@@ -1,0 +1,7 @@
+"""``python -m cfframe.cli``: the ``cfframe`` command line."""
+
+import sys
+
+from . import main
+
+sys.exit(main())
