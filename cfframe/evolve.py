@@ -1,14 +1,17 @@
 """The time step (paper Sec. III A), the run loop, checkpoints and resume.
 
-One step from (x^n, u~^{n-1/2}) with the previous step's metric at the particles:
+One step from (x^n, u~^{n-1/2}) and the last step's acceleration a^{n-1}
+(:class:`cfframe.stepping.Leapfrog`, second order):
 
-1. ``hydro.prepare(metric_prev)``: neighbours, rho_*, gamma_n and P at the particles;
+1. ``hydro.prepare``: neighbours, rho_* at x^n; u~^n predicted = u~^{n-1/2} + dt_{n-1}/2 a^{n-1};
 2. the layout (:mod:`cfframe.layout`): centres, radii, symmetry;
 3. sample the matter at the solver's nodes and solve the CF equations (warm start);
-4. the metric at the particles; accelerations (Eq. 39, + back-reaction); diagnostics at t^n;
-   kick u~ by a^n (dt_{n-1} + dt_n)/2 (the first step's kick is the half step of the
-   leapfrog start);
-5. re-solve with the new u~; velocities v^i (Eq. 40); drift x by dt_n;
+4. the metric at the particles; accelerations a^n (Eq. 39, + back-reaction) at
+   (x^n, u~^n); u~^n corrected with a^n and v^n (Eq. 40); diagnostics at t^n;
+   kick u~^{n+1/2} = u~^{n-1/2} + (dt_{n-1} + dt_n)/2 a^n (the first step's kick is the
+   half step of the leapfrog start);
+5. predict x^{n+1/2} = x^n + dt_n/2 v^n, prepare there, re-solve at (x^{n+1/2}, u~^{n+1/2});
+   v^{n+1/2} (Eq. 40) there; drift x^{n+1} = x^n + dt_n v^{n+1/2};
 6. output on cadence; checkpoint on cadence.
 
 A run stops at the first t^n >= t_end (the last state is observed, not advanced), so a run
@@ -41,6 +44,7 @@ from .numerics.threads import blas_threads, numba_threads
 from .options import options_to_dict
 from .records import ParticleQuantities, Symmetry
 from .scene import Scene
+from .stepping import Leapfrog
 from .units import Units
 from .version import __version__
 
@@ -123,6 +127,7 @@ class Run:
         self.t = 0.0
         self.step = 0
         self.dt_prev = 0.0
+        self.integrator: Leapfrog | None = None
         self.metric: Metric | None = None
         self.metric_at_prev: MetricAtPoints | None = None
         self.next_output_time = 0.0
@@ -206,6 +211,7 @@ class Run:
                     (self.out_dir / name).unlink()
         (self.out_dir / "scene.toml").write_text(self.scene.resolved_toml() + "\n")
         self.hydro.initialize(init.state, self.eos, self.symmetry)
+        self.integrator = Leapfrog(self.hydro)
         n = len(self.hydro.positions)
         if init.metric is not None:
             self.metric_at_prev = init.metric(np.array(self.hydro.positions))
@@ -234,6 +240,7 @@ class Run:
                     "initial_info": json.dumps(self.initial_info, default=str)},
             "particles": {f.name: getattr(st, f.name) for f in dataclasses.fields(st)},
             "hydro": self.hydro.extra_state(),
+            "integrator": self.integrator.to_tree(),
             "backreaction": self.backreaction.extra_state(),
             "metric": metric_state if metric_state is not None else {"none": 1},
             "metric_at_particles": _metric_at_to_tree(self.metric_at_prev),
@@ -266,6 +273,13 @@ class Run:
         self.eos = eos_cls(build_options(eos_cls.Options, json.loads(r["eos_options"])))
         state = ParticleState(**tree["particles"])
         self.hydro.restore(state, tree.get("hydro", {}), self.eos, self.symmetry)
+        self.integrator = Leapfrog(self.hydro)
+        if "integrator" in tree:
+            self.integrator.restore(tree["integrator"])
+        elif self.step > 0:
+            raise SceneError(f"--resume: {path} was written by a cfframe before the "
+                             "second-order step (no integrator state); rerun from t = 0")
+        self.dt_prev = self.integrator.dt_prev if "integrator" in tree else self.dt_prev
         self.backreaction.restore(tree.get("backreaction", {}))
         mstate = tree.get("metric", {})
         self.metric = None if (not mstate or "none" in mstate) else \
@@ -323,22 +337,20 @@ class Run:
         wall0 = time.perf_counter()
         self.field_iterations_step = 0
         self.field_wall_step = 0.0
-        self.hydro.prepare(self.metric_at_prev)
+        self.integrator.begin(self.metric_at_prev)
         layout = self._layout()
         metric = self._solve(layout)
         m_at = self._metric_at_particles(metric)
-        if self.step == 0 and not getattr(self, "_initial_metric_given", True) \
-                and self.metric_at_prev is not None and self.timeseries.n == 0:
-            # no initial metric was supplied: redo the particle pressure with the solved one
-            self.hydro.prepare(m_at)
-            m_at = self._metric_at_particles(metric)
+        # the hydro re-solves its thermodynamics with this metric (SPH: in acceleration)
         acc = self.hydro.acceleration(m_at)
         br = self.backreaction.acceleration(self.t, self.hydro, metric, m_at)
         acc = acc + br.acceleration
         _check_finite("acceleration", acc, self.hydro)
+        vel_sync = self.integrator.synchronise(acc, m_at)
+        _check_finite("velocity", vel_sync, self.hydro)
         state = self.hydro.state()
-        u_sync = state.u_tilde + 0.5 * self.dt_prev * acc
-        gamma_sync, vel_sync = self._synchronised_kinematics(state, m_at, u_sync)
+        u_sync = state.u_tilde
+        gamma_sync = self._synchronised_lorentz_factor(state, m_at)
         row = {"t": self.t, "step": self.step}
         row.update(core_diagnostics(state=state, hydro=self.hydro, eos=self.eos, metric=metric,
                                     metric_at=m_at, u_tilde_sync=u_sync, velocities=vel_sync,
@@ -360,21 +372,28 @@ class Run:
         self._observe_wall = time.perf_counter() - wall0
         return info, acc
 
-    def _synchronised_kinematics(self, state, m_at, u_sync):
+    def _synchronised_lorentz_factor(self, state, m_at):
+        """gamma_n (Eq. 12) of the synchronised u~ (the hydro's values are of its force
+        pass, at the predicted u~)."""
         rho_star = ParticleQuantities.of(self.hydro.particle_quantities()).rho_star
         if rho_star is None:
-            return np.ones(state.n), self.hydro.velocity(m_at)
+            return np.ones(state.n)
         from .physics import cf
 
-        sol = cf.lorentz_factor(rho_star, state.entropy, u_sync, m_at.conformal_factor, self.eos)
-        v = cf.coordinate_velocity(m_at, u_sync, sol.gamma_n, sol.state.enthalpy)
-        return sol.gamma_n, v
+        sol = cf.lorentz_factor(rho_star, state.entropy, state.u_tilde, m_at.conformal_factor,
+                                self.eos)
+        return sol.gamma_n
 
     def choose_dt(self, m_at: MetricAtPoints) -> float:
         r = self.scene.run
+        cfl = float(self.hydro.timestep(m_at))
         if r.dt_fixed > 0:
+            if r.dt_fixed > cfl and not r.dt_fixed_over_cfl:
+                raise SceneError(f"run.dt_fixed = {r.dt_fixed!r} exceeds the CFL step "
+                                 f"{cfl:.6g} at t = {self.t:.6g} (step {self.step}); set "
+                                 "run.dt_fixed_over_cfl = true to force it")
             return r.dt_fixed
-        dt = min(float(self.hydro.timestep(m_at)), r.dt_max)
+        dt = min(cfl, r.dt_max)
         if not (dt > 0 and math.isfinite(dt)):
             raise NonFiniteError(f"time step {dt!r} at t = {self.t:.6g} is not positive and "
                                  "finite", quantity="dt")
@@ -383,13 +402,14 @@ class Run:
     def advance(self, info: StepInfo, acc: np.ndarray) -> float:
         """Steps 4-5: kick, re-solve, velocities, drift."""
         dt = self.choose_dt(info.metric_at)
-        self.hydro.kick(0.5 * (self.dt_prev + dt), acc)
+        self.integrator.kick(dt, acc)
+        self.integrator.predict_midpoint(dt, info.velocities, info.metric_at)
         layout = self._layout()
         metric2 = self._solve(layout)
         m_at2 = self._metric_at_particles(metric2)
         v = self.hydro.velocity(m_at2)
         _check_finite("velocity", v, self.hydro)
-        self.hydro.drift(dt, v)
+        self.integrator.drift(dt, v)
         _check_finite("position", self.hydro.positions, self.hydro)
         self.metric_at_prev = m_at2
         self.dt_prev = dt

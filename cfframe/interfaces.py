@@ -351,18 +351,22 @@ class FieldSolver(Component):
 class HydroScheme(Component):
     """Owns the particles; gives matter at points, accelerations and velocities.
 
-    The core's time step (:mod:`cfframe.evolve`) drives it in this order every step::
+    The core's second-order step (:mod:`cfframe.stepping`) drives it in this order::
 
-        prepare(metric_at_particles)        # neighbours, rho_*, gamma_n, P (previous metric)
+        prepare(metric_guess)               # neighbours, rho_*, gamma_n, P at x^n
+        predict_momenta(dt/2, a_prev)       # provisional u~^n
         sample(points, weights)             # field sources, possibly many times
-        acceleration(metric_at_particles)   # d u~_i / dt of Eq. (39), + drag if configured
-        kick(dt, acceleration)              # u~ += dt * a
-        sample(...)                         # re-solve with the new u~
-        velocity(metric_at_particles)       # v^i of Eq. (40)
-        drift(dt, velocity)                 # x += dt * v; h adapted toward N_N
+        acceleration(metric_at_particles)   # d u~_i / dt of Eq. (39) at (x^n, u~^n)
+        predict_momenta(dt/2, a)            # corrected u~^n; velocity(...) = v^n
+        kick(dt, acceleration)              # u~ committed += dt * a (prediction dropped)
+        predict_positions(dt/2, v^n)        # provisional x^{n+1/2}
+        prepare(metric_guess)               # neighbours, rho_* there
+        sample(...)                         # re-solve at (x^{n+1/2}, u~^{n+1/2})
+        velocity(metric_at_particles)       # v^i of Eq. (40) there
+        drift(dt, velocity)                 # x committed += dt * v; h adapted toward N_N
 
-    ``metric_at_particles`` is a :class:`MetricAtPoints` at :attr:`positions`, in the
-    storage order of the scheme.
+    ``metric_at_particles`` is a :class:`MetricAtPoints` at :attr:`positions` (the
+    provisional positions while a prediction is open), in the storage order of the scheme.
     """
 
     @abc.abstractmethod
@@ -395,11 +399,14 @@ class HydroScheme(Component):
         """``(n, 3)`` current positions in storage order (read-only view)."""
 
     @abc.abstractmethod
-    def prepare(self, metric: MetricAtPoints) -> None:
-        """Step part 1: neighbours, rho_* (Eq. 8), gamma_n (Eq. 12) and P at particles.
+    def prepare(self, metric: MetricAtPoints) -> np.ndarray | None:
+        """Neighbours, rho_* (Eq. 8), gamma_n (Eq. 12) and P at the current positions.
 
-        ``metric`` is in the storage order *before* the call (the metric of the previous
-        step at the particles); the scheme may reorder its particles afterwards.
+        ``metric`` is in the storage order *before* the call, near the particles (the last
+        solve's metric: a guess; :meth:`acceleration` and :meth:`velocity` use their own).
+        The scheme may reorder its particles here, and only here: it returns the
+        permutation (new storage = old[order]), or None if the order is unchanged, so that
+        the core can carry its own per-particle arrays along.
         """
 
     @abc.abstractmethod
@@ -415,12 +422,26 @@ class HydroScheme(Component):
         """``(n, 3)`` v^i = dx^i/dt of Eq. (40)."""
 
     @abc.abstractmethod
-    def kick(self, dt: float, acceleration: np.ndarray) -> None:
-        """u~ += dt * acceleration."""
+    def predict_momenta(self, dt: float, acceleration: np.ndarray) -> None:
+        """Provisional u~ = u~_committed + dt * acceleration (seen by sample, acceleration,
+        velocity and state until the next :meth:`kick`, which commits from u~_committed)."""
 
     @abc.abstractmethod
-    def drift(self, dt: float, velocity: np.ndarray) -> None:
-        """x += dt * velocity, then adapt smoothing lengths."""
+    def predict_positions(self, dt: float, velocity: np.ndarray) -> None:
+        """Provisional x = x_committed + dt * velocity (seen by prepare, sample, velocity,
+        positions and state until the next :meth:`drift`, which commits from
+        x_committed)."""
+
+    @abc.abstractmethod
+    def kick(self, dt: float, acceleration: np.ndarray) -> None:
+        """u~_committed += dt * acceleration; a predicted u~ is dropped."""
+
+    @abc.abstractmethod
+    def drift(self, dt: float, velocity: np.ndarray) -> np.ndarray | None:
+        """x_committed += dt * velocity (the velocity at the predicted state, if one is
+        open), then adapt smoothing lengths.  Under a mirror symmetry, returns the (n,)
+        mask of particles replaced by their image (the z components of their vectors
+        reverse: the core flips its own per-particle arrays); None if there were none."""
 
     @abc.abstractmethod
     def timestep(self, metric: MetricAtPoints) -> float:

@@ -89,8 +89,11 @@ class RunOptions:
     symmetry: str = option("none", "symmetry the scene assumes",
                            choices=("none", "equatorial", "spherical"))
     dt_max: float = option(1e30, "largest time step allowed", min=0.0, min_inclusive=False)
-    dt_fixed: float = option(0.0, "fixed time step (0: adaptive CFL step from the hydro)",
-                             min=0.0)
+    dt_fixed: float = option(0.0, "fixed time step (0: adaptive CFL step from the hydro); "
+                             "an error where it exceeds the CFL step unless "
+                             "dt_fixed_over_cfl", min=0.0)
+    dt_fixed_over_cfl: bool = option(False, "let dt_fixed exceed the hydro's CFL step "
+                                     "(convergence studies of the step itself)")
     threads: int = option(1, "numba and BLAS threads", min=1, max=256)
     mass_unit_msun: float = option(1.0, "the code mass unit in solar masses (for output units)",
                                    min=0.0, min_inclusive=False)

@@ -695,6 +695,32 @@ def check_hydro_scheme(hydro, *, options: dict[str, Any] | None = None,
     ck.require(np.array_equal(moved.u_tilde, after.u_tilde), "drift() changed u~")
     ck.require(np.array_equal(moved.masses, before.masses) and
                np.array_equal(moved.ids, before.ids), "kick()/drift() changed masses or ids")
+    # predictions are provisional: kick and drift commit from the committed state
+    hydro.prepare(flat(n))
+    base = hydro.state()
+    hydro.predict_momenta(0.25, v_test)
+    pred = hydro.state()
+    ck.close("predict_momenta", np.max(np.abs(pred.u_tilde - base.u_tilde - 0.25 * v_test))
+             / 1e-3, tol["kick_drift"], "predict_momenta(dt, a) does not give u~ + dt a")
+    hydro.kick(0.5, a_test)
+    ck.close("kick after predict", np.max(np.abs(hydro.state().u_tilde - base.u_tilde
+                                                 - 0.5 * a_test)) / 1e-3, tol["kick_drift"],
+             "kick() after predict_momenta() does not start from the committed u~")
+    hydro.predict_positions(0.25, a_test)
+    ck.close("predict_positions", np.max(np.abs(np.asarray(hydro.positions) - base.positions
+                                                - 0.25 * a_test))
+             / np.max(np.abs(base.positions)), tol["kick_drift"],
+             "predict_positions(dt, v) does not give x + dt v")
+    order = hydro.prepare(flat(n))
+    seen = hydro.state()
+    perm = np.arange(n) if order is None else np.asarray(order)
+    ck.require(np.array_equal(seen.ids, base.ids[perm]),
+               "prepare() must return the permutation it applied (new = old[order])")
+    hydro.drift(0.5, v_test[perm])
+    ck.close("drift after predict", np.max(np.abs(hydro.state().positions
+                                                  - (base.positions + 0.5 * v_test)[perm]))
+             / np.max(np.abs(base.positions)), tol["kick_drift"],
+             "drift() after predict_positions() does not start from the committed x")
     # velocity of a small uniform u~ (a fresh instance)
     u_small = np.tile([1e-3, -5e-4, 2e-4], (n, 1))
     mover = _fresh(hydro)

@@ -1,9 +1,9 @@
-"""Helpers of the SPH tests: the core's step order in flat space, lattices, the exact
+"""Helpers of the SPH tests: the core's step in a given metric, lattices, the exact
 Riemann solution of a Newtonian ideal gas.
 
-``evolve`` drives a :class:`cfframe_sph.SPH` exactly as :mod:`cfframe.evolve` does
-(prepare -> acceleration -> kick by (dt_prev + dt)/2 -> velocity -> drift), with a metric
-callable (flat by default), so the tests need no field solver.
+``evolve`` drives a :class:`cfframe_sph.SPH` with the core's own step
+(:func:`cfframe.stepping.evolve_in_metric`), with a metric callable (flat by default), so
+the tests need no field solver.
 """
 
 from __future__ import annotations
@@ -12,39 +12,20 @@ import math
 
 import numpy as np
 
-from cfframe.interfaces import MetricAtPoints
+from cfframe.stepping import evolve_in_metric
 
 __all__ = ["evolve", "cubic_lattice", "fcc_lattice", "riemann_exact", "total_energy_flat"]
 
 
 def evolve(sph, t_end, *, metric=None, observe=None, dt_fixed=None, max_steps=100000):
-    """Advance ``sph`` to ``t_end``; ``observe(t, sph, acc, dt_prev)`` after every force pass.
+    """Advance ``sph`` to ``t_end``; ``observe(t, sph, acc, v)`` at every synchronised state.
 
     ``metric`` is a callable ``positions -> MetricAtPoints`` (flat if None).  Returns the
     number of steps taken.
     """
-    def metric_at(x):
-        return MetricAtPoints.flat(len(x)) if metric is None else metric(np.array(x))
-
-    t = 0.0
-    dt_prev = 0.0
-    steps = 0
-    while True:
-        sph.prepare(metric_at(sph.positions))
-        m_at = metric_at(sph.positions)
-        acc = sph.acceleration(m_at)
-        if observe is not None:
-            observe(t, sph, acc, dt_prev)
-        if t >= t_end * (1 - 1e-12) or steps >= max_steps:
-            return steps
-        dt = dt_fixed if dt_fixed is not None else sph.timestep(m_at)
-        dt = min(dt, t_end - t)
-        sph.kick(0.5 * (dt_prev + dt), acc)
-        v = sph.velocity(m_at)
-        sph.drift(dt, v)
-        dt_prev = dt
-        t += dt
-        steps += 1
+    return evolve_in_metric(sph, t_end, metric=None if metric is None else
+                            (lambda x, t: metric(x)), observe=observe, dt_fixed=dt_fixed,
+                            max_steps=max_steps)
 
 
 def cubic_lattice(spacing, counts, lower=(0.0, 0.0, 0.0)):

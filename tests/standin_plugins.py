@@ -57,6 +57,10 @@ class StandInHydro(HydroScheme):
                                    "smoothing_length", "entropy")))
         h = self._s.smoothing_length
         self._rho = self._s.masses / (4.0 / 3.0 * np.pi * (2 * h) ** 3)
+        for name in ("_x0", "_u0"):
+            if getattr(self, name, None) is not None:
+                setattr(self, name, getattr(self, name)[order])
+        return order
 
     def sample(self, points, weights=None):
         m = len(points)
@@ -72,11 +76,25 @@ class StandInHydro(HydroScheme):
     def velocity(self, metric):
         return self._s.u_tilde.copy()
 
+    def predict_momenta(self, dt, acceleration):
+        if getattr(self, "_u0", None) is None:
+            self._u0 = self._s.u_tilde
+        self._s.u_tilde = self._u0 + dt * acceleration
+
+    def predict_positions(self, dt, velocity):
+        if getattr(self, "_x0", None) is None:
+            self._x0 = self._s.positions
+        self._s.positions = self._x0 + dt * velocity
+
     def kick(self, dt, acceleration):
-        self._s.u_tilde = self._s.u_tilde + dt * acceleration
+        base = self._s.u_tilde if getattr(self, "_u0", None) is None else self._u0
+        self._u0 = None
+        self._s.u_tilde = base + dt * acceleration
 
     def drift(self, dt, velocity):
-        self._s.positions = self._s.positions + dt * velocity
+        base = self._s.positions if getattr(self, "_x0", None) is None else self._x0
+        self._x0 = None
+        self._s.positions = base + dt * velocity
         self._steps += 1
 
     def timestep(self, metric):

@@ -27,7 +27,7 @@ the package face ``cfframe`` itself is matched exactly)::
     1  interfaces, records                            the seams' contracts + exchanged records
     2  physics, numerics, exact                       formulas and shared numerics
     3  fields, layout, io, registry, progress,        the machinery built on the contracts
-       diagnostics, quadrupole, testing,
+       diagnostics, quadrupole, stepping, testing,
        initial_data, scenes
     4  scene, analyses, evolve, gw, bench             a run and what is measured on it
     5  compare, envelopes, cli                        drivers of many runs, command lines
@@ -73,6 +73,7 @@ LAYERS: dict[str, int] = {
     "cfframe.progress": 3,
     "cfframe.diagnostics": 3,
     "cfframe.quadrupole": 3,
+    "cfframe.stepping": 3,
     "cfframe.testing": 3,
     "cfframe.initial_data": 3,
     "cfframe.scenes": 3,

@@ -92,11 +92,17 @@ def test_acceleration_and_velocity_assemble_eqs_39_40():
     acc = sph.acceleration(m_at)
     q = sph.particle_quantities()
     stt = sph.state()
-    # the SPH pressure term alone, recovered by a flat-metric call without drag
-    flat = SPH()
-    flat.initialize(stt, EOS)
-    flat.prepare(analytic_metric(flat.positions))
-    grad = -flat.acceleration(MetricAtPoints.flat(stt.n))    # = [grad P / rho_*]
+    # the SPH pressure term alone, recovered without drag in a metric with the same A (so
+    # the same gamma_n, rho and P: acceleration re-solves them with its metric), N = 1,
+    # no shift and no gradients: there a = pressure_factor [grad P / rho_*]
+    twin = SPH()
+    twin.initialize(stt, EOS)
+    twin.prepare(analytic_metric(twin.positions))
+    n = stt.n
+    same_a = MetricAtPoints(np.ones(n), m_at.conformal_factor, np.zeros((n, 3)),
+                            np.zeros((n, 3)), np.zeros((n, 3)), np.zeros((n, 3, 3)))
+    f_twin = cf.momentum_factors(same_a, q["lorentz_factor"], q["enthalpy"])
+    grad = twin.acceleration(same_a) / f_twin.pressure_factor[:, None]
     f = cf.momentum_factors(m_at, q["lorentz_factor"], q["enthalpy"])
     expect = cf.momentum_rhs(f, grad, stt.u_tilde) - stt.u_tilde / 3.0
     assert np.allclose(acc, expect, rtol=1e-12, atol=1e-14 * np.abs(acc).max())
@@ -188,3 +194,40 @@ def test_methods_need_prepare():
     with pytest.raises(RuntimeError, match="prepare"):
         s.acceleration(MetricAtPoints.flat(1200))
     assert s.particle_quantities() == {}
+
+
+def test_mirror_half_matches_the_full_star_through_predicted_steps():
+    """The predicted mid-step positions reflect particles that cross z = 0 (the image
+    stands in, u~_z reversed) and the drift turns them back: the stored z >= 0 half under
+    the mirror follows the z >= 0 particles of the full symmetric cloud, including the
+    ones that cross the plane during the run."""
+    from cfframe.stepping import evolve_in_metric
+
+    rng = np.random.default_rng(11)  # fixed seed: reproducible cloud
+    n = 300
+    x = rng.normal(size=(n, 3)) * 0.7
+    x[:, 2] = np.abs(x[:, 2]) + 1e-3
+    u = 0.02 * rng.normal(size=(n, 3))
+    near = x[:, 2] < 0.15
+    u[near, 2] = -0.3                      # these cross the plane within the run
+    half = ParticleState(np.arange(n) * 2, x, u, np.full(n, 2.0 / n), np.full(n, 0.3),
+                         np.full(n, 0.5))
+    xm, um = x * [1, 1, -1], u * [1, 1, -1]
+    full = ParticleState(np.concatenate([half.ids, half.ids + 1]), np.concatenate([x, xm]),
+                         np.concatenate([u, um]), np.full(2 * n, 1.0 / n),
+                         np.full(2 * n, 0.3), np.full(2 * n, 0.5))
+    opts = SPH.Options(adapt_smoothing=False)
+    a, b = SPH(opts), SPH(opts)
+    a.initialize(half, EOS, "equatorial")
+    b.initialize(full, EOS, "none")
+    for sph in (a, b):
+        evolve_in_metric(sph, 1.0, metric=lambda p, t: analytic_metric(p), dt_fixed=0.05)
+    sa = a.state().sorted_by_id()
+    sb = b.state().sorted_by_id()
+    even = sb.ids % 2 == 0
+    upper = np.where((sb.positions[even, 2] >= 0)[:, None], sb.positions[even],
+                     sb.positions[~even])               # the z >= 0 one of each pair
+    crossed = np.count_nonzero(sb.positions[even, 2] < 0)
+    assert crossed > 10
+    assert np.all(sa.positions[:, 2] >= 0)
+    assert np.allclose(sa.positions, upper, rtol=0, atol=1e-12)

@@ -38,9 +38,9 @@ def run_star(n_particles, t_end, symmetry="equatorial", n_neighbours=50.0):
     sph.initialize(lat.state, eos, symmetry)
     rows = []
 
-    def observe(t, s, acc, dt_prev):
+    def observe(t, s, acc, v):
         st = s.state()
-        u = st.u_tilde + 0.5 * dt_prev * acc            # synchronised to t
+        u = st.u_tilde                                  # synchronised to t
         v_rms = np.sqrt(np.sum(st.masses * np.sum(u * u, axis=1)) / st.masses.sum())
         rows.append((t, s.particle_quantities()["rho_star"].max(), v_rms))
 

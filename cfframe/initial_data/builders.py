@@ -68,6 +68,20 @@ class TOVOptions:
     stretch: float = option(1.0, "multiply every position (and smoothing length) by this "
                             "factor, masses and k kept (run OV2: 1.1)", min=0.0,
                             min_inclusive=False)
+    center: tuple[float, ...] = option((0.0, 0.0, 0.0), "place the star's centre here "
+                                       "(x, y, z)")
+    velocity: tuple[float, ...] = option((0.0, 0.0, 0.0), "add this uniform specific "
+                                         "momentum u~_i to every particle (a boosted star)")
+    rotation: float = option(0.0, "add u~ = rotation z x (x - center) (a star set rigidly "
+                             "rotating about the z axis through its centre)")
+
+    def validate(self):
+        from cfframe.errors import OptionError
+
+        for key in ("center", "velocity"):
+            value = getattr(self, key)
+            if len(value) != 3 or not all(np.isfinite(value)):
+                raise OptionError(f"{key} = {value!r}: expected three finite numbers")
 
 
 @initial_data_builder(Options=TOVOptions)
@@ -99,11 +113,21 @@ def build_tov(options: TOVOptions, components: SceneComponents) -> InitialData:
         state.positions = state.positions * options.stretch
         state.smoothing_length = state.smoothing_length * options.stretch
         metric = None
+    center = np.asarray(options.center, dtype=float)
+    if np.any(center != 0) or np.any(np.asarray(options.velocity) != 0) or options.rotation:
+        # moved, boosted or spun: the star at rest's metric does not apply
+        spin = options.rotation * np.stack([-state.positions[:, 1], state.positions[:, 0],
+                                            np.zeros(state.n)], axis=1)
+        state.u_tilde = state.u_tilde + np.asarray(options.velocity, dtype=float) + spin
+        state.positions = state.positions + center
+        metric = None
     info = {"adm_mass": star.adm_mass, "baryon_mass": star.baryon_mass,
             "radius": star.radius, "areal_radius": star.areal_radius,
             "central_density": star.central_density,
             "central_rho_star": float(star.profile(np.zeros(1))["rho_star"][0]),
-            "k": seos.reference_entropy, "stretch": options.stretch, **lat.info()}
+            "k": seos.reference_entropy, "stretch": options.stretch,
+            "center": list(options.center), "velocity": list(options.velocity),
+            "rotation": options.rotation, **lat.info()}
     return InitialData(state=state, eos=seos, metric=metric, info=info)
 
 

@@ -4,20 +4,25 @@ Particles carry fixed rest masses m_a, positions x_a, specific momenta u~_a (Eq.
 smoothing lengths h_a and an entropy label s_a (k of a polytrope).  The core's time step
 (:mod:`cfframe.evolve`) drives :class:`SPH` as::
 
-    prepare(metric_prev)   cell sort; rho_* by summation (Eq. 8); gamma_n, rho, P, h, c_s
-                           from Eq. (12) with the previous step's A (cf.lorentz_factor)
+    prepare(metric_guess)  cell sort (returns the permutation); rho_* by summation (Eq. 8);
+                           gamma_n, rho, P, h, c_s from Eq. (12) with the guess's A
+    predict_momenta(dt, a) provisional u~ = u~_committed + dt a (the force time's u~)
     sample(points, f)      rho_*, s, u~ at the field solver's nodes (sums.sample_sum)
-    acceleration(metric)   Eq. (39): [-N A^3]_sb [grad P / rho_*]_SPH + gravity_sb
-                           - [d_i N^j]_sb u~_j (cf.momentum_factors / momentum_rhs)
-                           - u~ / t_relax (optional drag, run OV3)
-    kick(dt, a)            u~ += dt a   (and s += dt ds/dt with viscosity)
+    acceleration(metric)   gamma_n, rho, P, h, c_s re-solved with this metric's A and the
+                           current u~, then Eq. (39): [-N A^3]_sb [grad P / rho_*]_SPH
+                           + gravity_sb - [d_i N^j]_sb u~_j (cf.momentum_factors /
+                           momentum_rhs) - u~ / t_relax (optional drag, run OV3)
+    kick(dt, a)            u~_committed += dt a (and s += dt ds/dt with viscosity)
+    predict_positions(dt, v) provisional x = x_committed + dt v (mirror-reflected)
     velocity(metric)       Eq. (40): v^i = N^i + u~_i / (A^2 h u^0) with gamma_n re-solved
-                           for the new u~ (cf.coordinate_velocity)
-    drift(dt, v)           x += dt v; h relaxed toward N_N neighbours
+                           for the current u~ (cf.coordinate_velocity)
+    drift(dt, v)           x_committed += dt v; h relaxed toward N_N neighbours
 
-so positions live at whole steps and u~ at half steps (second-order leapfrog; the core
-starts it with a half kick).  With equatorial or spherical symmetry only z >= 0 is stored
-and every particle stands for two images of half its mass (paper Sec. III A).
+so committed positions live at whole steps and u~ at half steps; the provisional states
+put the force at (x^n, u~^n) and the drift velocity at (x^{n+1/2}, u~^{n+1/2}), which makes
+the step second order (:mod:`cfframe.stepping`).  With equatorial or spherical symmetry
+only z >= 0 is stored and every particle stands for two images of half its mass (paper
+Sec. III A).
 """
 
 from __future__ import annotations
@@ -120,8 +125,11 @@ class SPH(HydroScheme):
         """The reference h of the collapse/explosion bounds and the step counter.
 
         Everything else that shapes the future (u~ at the half step, h, s) is in
-        :meth:`state`; the neighbour data are recomputed by :meth:`prepare`.
+        :meth:`state`; the neighbour data are recomputed by :meth:`prepare`.  Only between
+        steps (no prediction open).
         """
+        if self._u0 is not None or self._x0 is not None:
+            raise RuntimeError("sph.extra_state() inside a step (a prediction is open)")
         return {"h_reference": np.array(self.h_reference), "steps": np.array(self.steps)}
 
     def _setup(self, state, eos, symmetry):
@@ -154,6 +162,12 @@ class SPH(HydroScheme):
         n = len(self._ids)
         self._acc = np.zeros((n, 3))
         self._sdot = np.zeros(n)
+        # provisional states (predict_momenta / predict_positions): the committed arrays
+        # while a prediction is open, else None; _flip marks particles whose predicted
+        # position was mirror-reflected (their provisional u~_z and v_z are the image's)
+        self._u0: np.ndarray | None = None
+        self._x0: np.ndarray | None = None
+        self._flip: np.ndarray | None = None
 
     def _wrap(self):
         lower, size = self.box
@@ -258,14 +272,19 @@ class SPH(HydroScheme):
         order = self.grid.order
         for name in ("_ids", "_x", "_u", "_m", "_h", "_s", "_acc", "_sdot"):
             setattr(self, name, np.ascontiguousarray(getattr(self, name)[order]))
+        for name in ("_u0", "_x0", "_flip"):
+            if getattr(self, name) is not None:
+                setattr(self, name, np.ascontiguousarray(getattr(self, name)[order]))
         return order
 
-    def prepare(self, metric: MetricAtPoints) -> None:
+    def prepare(self, metric: MetricAtPoints) -> np.ndarray:
         """Cell sort, rho_* (Eq. 8), then gamma_n, rho, P, h, c_s with the given metric's A.
 
-        ``metric`` is at the particles in the storage order before the call; the particles
-        are re-sorted by (cell level, cell, id) here, a total order, so the result does
-        not depend on the order they were stored in.
+        ``metric`` is near the particles in the storage order before the call (a guess:
+        :meth:`acceleration` re-solves the thermodynamics with its own metric); the
+        particles are re-sorted by (cell level, cell, id) here, a total order, so the result
+        does not depend on the order they were stored in.  Returns that permutation
+        (new storage = old[order]).
         """
         check_finite("position", self._x, self._ids, "prepare")
         check_finite("u_tilde", self._u, self._ids, "prepare")
@@ -282,7 +301,16 @@ class SPH(HydroScheme):
             first = int(self._ids[np.flatnonzero(self._isolated)[0]])
             log.warning("sph: %d isolated particle(s) (no neighbour inside 2h; first id %d): "
                         "rho_* from the self term, h grows by the relaxation", k, first)
-        sol = cf.lorentz_factor(rho_star, self._s, self._u, metric.conformal_factor, self.eos)
+        self._thermodynamics(metric)
+        self._prepared = True
+        self._step_open = True
+        self._forces_done = False
+        return order
+
+    def _thermodynamics(self, metric: MetricAtPoints) -> None:
+        """gamma_n (Eq. 12), rho, P, h, c_s, v and the sound speed with this metric's A."""
+        sol = cf.lorentz_factor(self._rho_star, self._s, self._u, metric.conformal_factor,
+                                self.eos)
         self._gamma = sol.gamma_n
         self._rho = sol.rho
         self._pressure = np.ascontiguousarray(sol.state.pressure)
@@ -293,9 +321,6 @@ class SPH(HydroScheme):
             cf.coordinate_velocity(metric, self._u, self._gamma, self._enthalpy))
         self._sound = np.ascontiguousarray(
             metric.lapse / metric.conformal_factor * np.sqrt(np.clip(self._cs2, 0.0, 1.0)))
-        self._prepared = True
-        self._step_open = True
-        self._forces_done = False
 
     def sample(self, points: np.ndarray, weights: np.ndarray | None = None) -> MatterSample:
         """rho_*, mass-weighted s and density-weighted u~ at ``points`` (field sources).
@@ -323,6 +348,7 @@ class SPH(HydroScheme):
     def acceleration(self, metric: MetricAtPoints) -> np.ndarray:
         """d u~_i / dt of Eq. (39) at the particles (+ relaxation drag), storage order."""
         self._need_prepared("acceleration")
+        self._thermodynamics(metric)
         o = self.options
         grad_p, heat, vsig = pressure_force(
             self._x, self._h, self._m, self._rho_star, self._pressure, self._velocity,
@@ -360,11 +386,56 @@ class SPH(HydroScheme):
         return rate
 
     # ---------------------------------------------------------------- time integration
+    def predict_momenta(self, dt: float, acceleration: np.ndarray) -> None:
+        """Provisional u~ = u~_committed + dt a (replaces an earlier prediction)."""
+        if self._x0 is not None:
+            raise RuntimeError("sph.predict_momenta() while positions are predicted")
+        a = np.asarray(acceleration, dtype=float).reshape(self._u.shape)
+        check_finite("acceleration", a, self._ids, "predict_momenta")
+        if self._u0 is None:
+            self._u0 = self._u
+        self._u = self._u0 + dt * a
+        check_finite("u_tilde", self._u, self._ids, "predict_momenta")
+
+    def predict_positions(self, dt: float, velocity: np.ndarray) -> None:
+        """Provisional x = x_committed + dt v, mirror-reflected (the particle's image then
+        stands in for it, with u~_z reversed); :meth:`drift` commits from x_committed."""
+        if self._u0 is not None:
+            raise RuntimeError("sph.predict_positions() while momenta are predicted "
+                               "(kick first)")
+        v = np.asarray(velocity, dtype=float).reshape(self._x.shape)
+        check_finite("velocity", v, self._ids, "predict_positions")
+        if self._x0 is None:
+            self._x0 = self._x
+        else:  # a new prediction from the committed state
+            self._unflip()
+        self._x = self._x0 + dt * v
+        check_finite("position", self._x, self._ids, "predict_positions")
+        if self.mirror:
+            below = self._x[:, 2] < 0
+            self._x[below, 2] = -self._x[below, 2]
+            self._u = self._u.copy()
+            self._u[below, 2] = -self._u[below, 2]
+            self._flip = below
+        if self.periodic:
+            self._wrap()
+
+    def _unflip(self):
+        if self._flip is not None:
+            self._u = self._u.copy()
+            self._u[self._flip, 2] = -self._u[self._flip, 2]
+            self._flip = None
+
     def kick(self, dt: float, acceleration: np.ndarray) -> None:
-        """u~ += dt a (and the entropy label by its viscous rate, if viscosity is on)."""
+        """u~_committed += dt a (and the entropy label by its viscous rate, if viscosity is
+        on); a predicted u~ is dropped."""
+        if self._x0 is not None:
+            raise RuntimeError("sph.kick() while positions are predicted (drift first)")
         a = np.asarray(acceleration, dtype=float).reshape(self._u.shape)
         check_finite("acceleration", a, self._ids, "kick")
-        self._u = self._u + dt * a
+        base = self._u if self._u0 is None else self._u0
+        self._u0 = None
+        self._u = base + dt * a
         if self.options.viscosity:
             self._s = self._s + dt * self._sdot
         check_finite("u_tilde", self._u, self._ids, "kick")
@@ -378,12 +449,27 @@ class SPH(HydroScheme):
         check_finite("velocity", v, self._ids, "Eq. (40)")
         return v
 
-    def drift(self, dt: float, velocity: np.ndarray) -> None:
-        """x += dt v, mirror/periodic wrap, then relax h toward N_N (from the last prepare)."""
+    def drift(self, dt: float, velocity: np.ndarray) -> np.ndarray | None:
+        """x_committed += dt v, mirror/periodic wrap, then relax h toward N_N (from the last
+        prepare).  After :meth:`predict_positions`, ``velocity`` is the one at the predicted
+        state (image frame for reflected particles) and the drift starts from the committed
+        positions.  Returns the mask of particles replaced by their mirror image (None
+        without a mirror)."""
+        if self._u0 is not None:
+            raise RuntimeError("sph.drift() while momenta are predicted (kick first)")
         v = np.asarray(velocity, dtype=float).reshape(self._x.shape)
         check_finite("velocity", v, self._ids, "drift")
-        self._x = self._x + dt * v
+        base = self._x
+        if self._x0 is not None:
+            base = self._x0
+            if self._flip is not None and np.any(self._flip):
+                v = v.copy()
+                v[self._flip, 2] = -v[self._flip, 2]
+            self._unflip()
+            self._x0 = None
+        self._x = base + dt * v
         check_finite("position", self._x, self._ids, "drift")
+        below = None
         if self.mirror:
             below = self._x[:, 2] < 0
             if np.any(below):
@@ -400,6 +486,7 @@ class SPH(HydroScheme):
                                    o.h_max_factor * self.h_reference)
         self.steps += 1
         self._step_open = False
+        return below
 
     def timestep(self, metric: MetricAtPoints) -> float:
         """CFL: min over particles of ``courant h / v_sig`` and ``acceleration_courant
