@@ -270,6 +270,21 @@ class Discretization(abc.ABC):
         (the 1/r^2 coefficients, for Eq. 43); only if :attr:`has_far_field_dipole`."""
         raise NotImplementedError(f"{type(self).__name__} does not implement far_field_dipole")
 
+    def inner_ball(self) -> tuple[float, np.ndarray] | None:
+        """``(radius, mask)``: the nodes ``mask`` (q,) bool whose :attr:`volume_weights`
+        integrate over the ball ``|x - center| <= radius`` (the others cover the rest), or
+        None.  The core's rho_2 moment (Eq. 48) integrates the full rho_2 over the ball and
+        adds the exactly known far field beyond it (:mod:`cfframe.fields.moments`).
+
+        Default: None for a method covering all space; the nodes within ``far_radius``
+        otherwise.  A spectral method returns its domains inside the compactified one.
+        """
+        if not np.isfinite(self.far_radius):
+            return None
+        r = np.linalg.norm(np.asarray(self.nodes) - np.asarray(self.center), axis=1)
+        R = float(self.far_radius)
+        return R, r <= R * (1.0 + 1e-12)
+
     def solve_vector_poisson(self, source: np.ndarray) -> np.ndarray:
         """``Lap N^i + (1/3) d_i d_j N^j = S^i`` for ``(3k, q)`` sources; only if
         :attr:`has_vector_poisson`."""

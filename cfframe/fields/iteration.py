@@ -44,6 +44,7 @@ from .metric import (
     metric_from_primitives,
     primitives_from_metric,
 )
+from .moments import odd_part_rho2, rho2_far_tail
 from .options import CFIterationOptions, iteration_options_of
 from .partition import vacuum_partition
 from .sampling import spherical_average
@@ -250,15 +251,17 @@ def _check_sample(sample, q):
     return rho_star, entropy, u
 
 
-def volume_moment(disc, f) -> np.ndarray:
+def volume_moment(disc, f, mask=None) -> np.ndarray:
     """``integral f x^k x^l d^3x`` (3, 3) over the nodes, x the global coordinates.
 
     Moments are taken about the discretization's centre c with the symmetry's exact
     angular structure (equatorial: no xz, yz parts; spherical: isotropic), then moved to
-    the origin: ``M = I + c D + D c + M_0 c c``.
+    the origin: ``M = I + c D + D c + M_0 c c``.  ``mask`` (q,) bool: only those nodes.
     """
     f = np.asarray(f, dtype=float)
     w = np.asarray(disc.volume_weights) * f
+    if mask is not None:
+        w = np.where(mask, w, 0.0)
     c = np.asarray(disc.center, dtype=float).reshape(3)
     y = np.asarray(disc.nodes) - c
     sym = Symmetry.of(disc.symmetry)
@@ -275,13 +278,61 @@ def volume_moment(disc, f) -> np.ndarray:
     return I + np.outer(c, D) + np.outer(D, c) + M0 * np.outer(c, c)
 
 
-def _set_globals(disc, problem: CFProblem, x, comp) -> dict[str, Any]:
+def _rho2_moment(disc, problem, rho2, N, A, d_shift, shift_gradient_at):
+    """The set's share of ``int rho_2 x^k x^l`` (:mod:`.moments`): rho_2 over the set's
+    inner ball, the part of rho_2 odd about its centre outside it; the Bowen-York tail of
+    the total momentum is added once the sets are composed (:func:`_regularise_rho2`)."""
+    frac = 1.0 if problem.fraction is None else problem.fraction
+    ball = disc.inner_ball()
+    if ball is None:
+        return volume_moment(disc, rho2 * frac)
+    _, inside = ball
+    inner = volume_moment(disc, rho2 * frac, inside)
+    out = ~inside
+    if not problem.moving or not out.any() or Symmetry.of(disc.symmetry).spherical:
+        return inner
+    nodes = np.asarray(disc.nodes)
+    odd = np.zeros(len(nodes))
+    odd[out] = odd_part_rho2(nodes[out], disc.center, N[out], A[out], d_shift[out],
+                             shift_gradient_at)
+    return inner + volume_moment(disc, odd * frac, out)
+
+
+def _regularise_rho2(glob, discs):
+    """Add the regularised Bowen-York rho_2 moment beyond every set's inner ball for the
+    total ADM momentum (:func:`.moments.rho2_far_tail`); records the ball radii."""
+    balls = [d.inner_ball() for d in discs]
+    if any(b is None for b in balls) or "rho2_moment" not in glob:
+        return
+    P = np.asarray(glob.get("linear_momentum", np.zeros(3)), dtype=float)
+    radii = [b[0] for b in balls]
+    glob["rho2_moment"] = glob["rho2_moment"] + rho2_far_tail(
+        P, [np.asarray(d.center, dtype=float) for d in discs], radii)
+    glob["rho2_moment_radius"] = float(radii[0]) if len(radii) == 1 else np.array(radii)
+
+
+def _shift_gradients(expansions):
+    """``points -> d_shift (m, 3, 3)`` [a, i, j] = d_i N^j of the sum of ``expansions``
+    (primitive rows 2: are the shift)."""
+    def at(points):
+        g = 0.0
+        for e in expansions:
+            g = g + e.evaluate(points, gradient=True)[1][2:]
+        return np.transpose(g, (1, 2, 0))
+    return at
+
+
+def _set_globals(disc, problem: CFProblem, x, comp, shift_gradient_at=None) -> dict[str, Any]:
     """One set's share of Eqs. (41)-(43) and of the rho_2 moments, about the origin.
 
     Volume integrals take the set's share of the integrand (its source fraction: the
     shares of all sets sum to one everywhere, a partition of unity); surface terms are
     those of the set's own part, which sum over the sets because they are linear.
+    ``shift_gradient_at``: the total shift gradient at any points (default: this set's
+    own part, the case of a single set).
     """
+    if shift_gradient_at is None:
+        shift_gradient_at = _shift_gradients([primitive_expansion(disc, x, problem.moving)])
     N, A, d_nu, d_beta, d_shift = problem.metric_at_nodes(x, comp)
     lor, E, S, K, KK = problem.matter(N, A, d_shift)
     w = np.asarray(disc.volume_weights)
@@ -292,8 +343,7 @@ def _set_globals(disc, problem: CFProblem, x, comp) -> dict[str, Any]:
         "adm_mass_volume": float(w @ cf.rho_adm(A, E, KK)),
         "adm_mass_rho2": float(w @ rho2),
         "rest_mass_volume": float(w @ problem.rho_star),
-        "rho2_moment": volume_moment(disc, rho2 if problem.fraction is None
-                                     else rho2 * problem.fraction),
+        "rho2_moment": _rho2_moment(disc, problem, rho2, N, A, d_shift, shift_gradient_at),
     }
     try:
         field = x[1] - x[0] if problem.formulation == "nu_beta" else x[0]
@@ -431,8 +481,9 @@ def _solve_cf(dset, sampler, eos, layout, previous, opts) -> CFMetric:
         x[2:] = 0.0
 
     x, it, history, per_field, accel = _iterate(problem, x, problem.moving, names, opts, t0)
-    glob = _set_globals(disc, problem, x, None)
     expansion = primitive_expansion(disc, x, problem.moving)
+    glob = _set_globals(disc, problem, x, None, _shift_gradients([expansion]))
+    _regularise_rho2(glob, [disc])
     details = {"discretization": disc.describe(), "start": start, "sample_time": t_sample,
                "per_field_residuals": per_field,
                "shift": "solved" if problem.moving else "identically zero (u~ = 0 at every node)",
@@ -576,9 +627,11 @@ def _solve_cf_sets(sets, sampler, eos, layout, previous, opts) -> CFMetric:
     xs = split(x)
     cs, exps = comps(xs)
     parts_globals = []
+    total_gradient = _shift_gradients(exps)
     for d, p, xi, c in zip(discs, problems, xs, cs):
-        parts_globals.append(_set_globals(d, p, xi, c))
+        parts_globals.append(_set_globals(d, p, xi, c, total_gradient))
     glob = _compose_globals(parts_globals)
+    _regularise_rho2(glob, discs)
     details = {"discretization": [d.describe() for d in discs], "start": start,
                "sample_time": t_sample, "per_field_residuals": per_field,
                "shift": "solved" if moving else "identically zero (u~ = 0 at every node)",

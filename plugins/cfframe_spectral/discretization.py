@@ -90,6 +90,13 @@ class SpectralDiscretization(Discretization):
         """Domain boundaries: nucleus radius and the outer radii of the shells."""
         return self.scale * np.array([1.0, *self.ops.shell_factors])
 
+    def inner_ball(self):
+        """The nucleus and shells: their nodes integrate exactly over ``r <= radii[-1]``
+        (the compactified domain, the last ``n_r`` radial nodes, covers the rest)."""
+        mask = np.zeros((self.R, self.n_ang), dtype=bool)
+        mask[: self.R - self.ops.n_r] = True
+        return float(self.radii[-1]), mask.ravel()
+
     def describe(self) -> dict[str, Any]:
         ang = self.ops.angular
         return {"nodes": int(self._nodes.shape[0]), "symmetry": self.symmetry,
