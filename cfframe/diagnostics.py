@@ -59,11 +59,15 @@ def rho_tilde_at_particles(hydro, eos: EquationOfState, metric_at: MetricAtPoint
 def core_diagnostics(*, state: ParticleState, hydro, eos: EquationOfState, metric: Metric,
                      metric_at: MetricAtPoints, u_tilde_sync: np.ndarray,
                      velocities: np.ndarray | None = None,
-                     symmetry: str) -> dict[str, object]:
+                     symmetry: str, omega_estimator: str = "inertia") -> dict[str, object]:
     """The core time-series row entries for one step (NaN where not computable).
 
     With ``velocities`` (v^i at the observed time) the quadrupole diagnostics of
-    :func:`cfframe.quadrupole.step_quadrupole` are added (Eqs. 48-53, 96, 97).
+    :func:`cfframe.quadrupole.step_quadrupole` are added (Eqs. 48-53, 96, 97): ``omega``,
+    ``gw_luminosity``, ``gw_torque`` and the rho_2 part of ``quadrupole_dot`` with the
+    ``omega_estimator`` of the run's back-reaction
+    (:func:`cfframe.quadrupole.omega_estimator_of`), every estimator as ``omega_<name>``,
+    and ``quadrupole_center``, the centre they are taken about.
     """
     rho_star = ParticleQuantities.of(hydro.particle_quantities()).rho_star
     rho_tilde = rho_tilde_at_particles(hydro, eos, metric_at)
@@ -74,7 +78,8 @@ def core_diagnostics(*, state: ParticleState, hydro, eos: EquationOfState, metri
 
         gw = step_quadrupole(state.masses, state.positions, velocities,
                              rho_tilde if rho_tilde is not None else 1.0,
-                             g.get("rho2_moment"), symmetry=symmetry)
+                             g.get("rho2_moment"), symmetry=symmetry,
+                             omega_estimator=omega_estimator, all_estimators=True)
     return {**gw,
         "baryon_mass": float(state.masses.sum()),
         "adm_mass_sph": (adm_mass_particles(state.masses, rho_tilde, metric)

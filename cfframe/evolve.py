@@ -42,6 +42,7 @@ from .io.timeseries import TimeSeries
 from .layout import compute_layout, layout_changed, layout_from_tree, layout_to_tree
 from .numerics.threads import blas_threads, numba_threads
 from .options import options_to_dict
+from .quadrupole import omega_estimator_of
 from .records import ParticleQuantities, Symmetry
 from .scene import Scene
 from .stepping import Leapfrog
@@ -354,7 +355,8 @@ class Run:
         row = {"t": self.t, "step": self.step}
         row.update(core_diagnostics(state=state, hydro=self.hydro, eos=self.eos, metric=metric,
                                     metric_at=m_at, u_tilde_sync=u_sync, velocities=vel_sync,
-                                    symmetry=self.symmetry))
+                                    symmetry=self.symmetry,
+                                    omega_estimator=omega_estimator_of(self.backreaction)))
         for k, v in br.record.items():
             row[k] = v
         final = self._is_final()

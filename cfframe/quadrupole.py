@@ -1,8 +1,10 @@
 """Quadrupole moment of the matter and its time derivatives, omega estimators (Eqs. 47-53).
 
 Pure functions of particle arrays (storage order does not matter as long as all arrays
-share it).  Moments are taken about the coordinate origin, which the binary scenes place at
-the centre of mass (it stays there up to the momentum conservation of the scheme).
+share it).  :func:`step_quadrupole` takes the moments, the omega estimators and (through
+``quadrupole_center``) the back-reaction potential about the centre of the quadrupole's
+weights m rho~ (:func:`center_of_mass`), not the coordinate origin: displacing a binary
+changes neither its losses nor its omega.
 
 What the paper defines, and what is computed here:
 
@@ -58,6 +60,8 @@ __all__ = [
     "quadrupole_torque",
     "step_quadrupole",
     "quadrupole_diagnostics",
+    "center_of_mass",
+    "omega_estimator_of",
     "FIFTH_DERIVATIVE_RULES",
 ]
 
@@ -295,6 +299,33 @@ def _omega_com(masses, positions, velocities, q1, q1_dot, q2, rho_tilde) -> floa
 # ----------------------------------------------------------------------------------------
 # Radiated energy and angular momentum (Eqs. 96, 97 as corrected in ERRATA.md)
 # ----------------------------------------------------------------------------------------
+def center_of_mass(masses, positions, velocities, rho_tilde=1.0, symmetry: str = "none"):
+    """The centre X and its velocity V of the weights ``m rho~`` of Q_1 (Eq. 48), (3,) each.
+
+    The same weights as the quadrupole, so that ``sum m rho~ (x - X) = 0`` and dQ_1/dt
+    about the moving X is Eq. (49) with x - X (no dX/dt term).  Under a mirror symmetry
+    the images make X_z = V_z = 0.  In the flat limit (rho~ = 1) it is the rest-mass
+    centre, where the back-reaction force of the potential about X has zero sum.
+    """
+    x = _points("positions", positions)
+    v = _points("velocities", velocities)
+    w = _weights(masses, rho_tilde, len(x))
+    total = w.sum()
+    if not total > 0.0:
+        return np.zeros(3), np.zeros(3)
+    X, V = (w @ x) / total, (w @ v) / total
+    if Symmetry.of(symmetry).mirror:
+        X[2] = V[2] = 0.0
+    return X, V
+
+
+def omega_estimator_of(backreaction) -> str:
+    """The omega estimator a back-reaction uses (its ``options.omega_estimator``), else
+    Eq. (53)'s "inertia"."""
+    name = getattr(getattr(backreaction, "options", None), "omega_estimator", None)
+    return name if name in OMEGA_ESTIMATORS else "inertia"
+
+
 def quadrupole_luminosity(q3) -> np.ndarray:
     """Eq. (96), corrected: ``L = (1/5) Q^[3]_ij Q^[3]_ij`` for ``(..., 3, 3)`` tensors."""
     q3 = np.asarray(q3, dtype=float)
@@ -345,10 +376,25 @@ def step_quadrupole(masses, positions, velocities, rho_tilde=1.0, rho2_moment=No
         -(2/5) eps_ijk Q^[2]_jl Q^[3]_kl (Eq. 97) with ``Q^[2] = omega ad_W(dQ/dt)``.
     ``omega_<name>`` (only with ``all_estimators``)
         the estimate of each registered estimator (the chosen one is ``omega``).
+    ``quadrupole_center`` (3,)
+        the centre X of :func:`center_of_mass` about which all of the above are taken
+        (positions x - X and velocities v - dX/dt enter Q_1, dQ_1/dt and the estimators;
+        the back-reaction potential uses the same X).
+
+    The rho_2 part (``rho2_moment``) is used as the solver gives it, about the origin:
+    moving it to X needs its dipole ``int rho_2 x``, which the solvers do not provide yet
+    (for rho_2 centred on X the difference is ``M_rho2 STF(X X)``, M_rho2 =
+    ``adm_mass_rho2``).
     """
     if omega_estimator not in OMEGA_ESTIMATORS:
         raise ValueError(f"omega_estimator {omega_estimator!r} unknown; allowed: "
                          + ", ".join(sorted(OMEGA_ESTIMATORS)))
+    positions = _points("positions", positions)
+    velocities = _points("velocities", velocities)
+    center, center_velocity = center_of_mass(masses, positions, velocities, rho_tilde,
+                                             symmetry)
+    positions = positions - center
+    velocities = velocities - center_velocity
     q1 = particle_quadrupole(masses, positions, rho_tilde)
     q1_dot = particle_quadrupole_dot(masses, positions, velocities, rho_tilde)
     if Symmetry.of(symmetry).mirror:
@@ -372,7 +418,7 @@ def step_quadrupole(masses, positions, velocities, rho_tilde=1.0, rho2_moment=No
     q3rd = rotation_derivative(q_dot, omega, 2)
     out = {"quadrupole": q1 + q2, "quadrupole_dot": q_dot, "omega": omega,
            "gw_luminosity": float(quadrupole_luminosity(q3rd)),
-           "gw_torque": quadrupole_torque(q2nd, q3rd)}
+           "gw_torque": quadrupole_torque(q2nd, q3rd), "quadrupole_center": center}
     if all_estimators:
         out.update({f"omega_{name}": value for name, value in estimates.items()})
     return out
@@ -400,8 +446,8 @@ def quadrupole_diagnostics(run, step) -> dict[str, np.ndarray | float]:
         eos_state = run.eos.evaluate(np.asarray(rho, float), state.entropy)
         rho_tilde = cf.rho1_over_rho_star(step.lorentz_factor, rho, eos_state,
                                           step.metric_at.conformal_factor)
-    estimator = getattr(getattr(getattr(run, "backreaction", None), "options", None),
-                        "omega_estimator", "inertia")
+    estimator = omega_estimator_of(getattr(run, "backreaction", None))
     return step_quadrupole(state.masses, state.positions, step.velocities, rho_tilde,
                            step.metric.globals.get("rho2_moment"), omega_estimator=estimator,
+                           all_estimators=True,
                            symmetry=getattr(run, "symmetry", "none") or "none")

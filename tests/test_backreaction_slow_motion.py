@@ -147,9 +147,10 @@ def test_point_clumps_every_estimator_exact():
     assert rec["backreaction_torque"][2] == pytest.approx(t_q, rel=1e-12)
 
 
-def test_acceleration_is_minus_n_h_gamma_grad_chi_with_rho_tilde():
-    """Eq. (45) with the ERRATA sign and the CF factors, against a finite-difference gradient
-    of chi (Eq. 46) built from the recorded Q^[5]; rho~ of Eq. (42) enters Q."""
+def test_acceleration_is_minus_rho_tilde_grad_chi():
+    """Eq. (45) with the ERRATA sign and the weight rho~ of Q_1 (Eq. 42; derived from
+    dM_ADM/dt = sum m v.a, tests/test_backreaction_energy.py), against a finite-difference
+    gradient of chi (Eq. 46) built from the recorded Q^[5]; rho~ enters Q as well."""
     ball = lattice_ball(1.0, 0.5)
     x, v, m, omega, mu = irrotational_binary(ball, 4.0)
     n = len(m)
@@ -177,7 +178,7 @@ def test_acceleration_is_minus_n_h_gamma_grad_chi_with_rho_tilde():
 
     eps = 1e-4
     grad = np.stack([(chi(x + eps * e) - chi(x - eps * e)) / (2 * eps) for e in np.eye(3)], -1)
-    assert np.allclose(res.acceleration, -lapse * h * gamma * grad, rtol=1e-7,
+    assert np.allclose(res.acceleration, -rho_tilde * grad, rtol=1e-7,
                        atol=1e-9 * np.abs(res.acceleration).max())
 
 
@@ -257,3 +258,66 @@ def test_slow_motion_in_the_run_loop_records_and_resumes(standin, tmp_path):
     assert resumed.execute() == 0
     ts2 = read_timeseries(tmp_path / "resumed")
     assert np.array_equal(ts2["backreaction_power"], ts["backreaction_power"])
+
+
+@pytest.mark.parametrize("estimator", ["inertia", "quadrupole_phase", "centers_of_mass"])
+def test_displaced_binary_same_losses_omega_and_force(estimator):
+    """Issue 14, item 6: moving an (extended, irrotational) binary off the origin, and
+    giving it a uniform velocity on top, changes neither the power, the torque about its
+    centre of mass, omega (every estimator) nor the force on each particle; the net force
+    stays zero.  Before, Eq. (53) about the origin gave a lower omega and the potential
+    about the origin an oscillating net force."""
+    ball = lattice_ball(1.0, 0.25)
+    x, v, m, omega, mu = irrotational_binary(ball, 3.0)
+    flat = MetricAtPoints.flat(len(m))
+    ref = slow_motion(omega_estimator=estimator).acceleration(0.0, FakeHydro(x, v, m),
+                                                              FlatMetric(), flat)
+    shift = np.array([4.0, -7.0, 0.0])
+    moved = slow_motion(omega_estimator=estimator).acceleration(
+        0.0, FakeHydro(x + shift, v, m), FlatMetric(), flat)
+    rec, rec0 = moved.record, ref.record
+    np.testing.assert_allclose(rec["backreaction_center"], shift, rtol=0, atol=1e-13)
+    for name in ("backreaction_omega", "backreaction_omega_inertia",
+                 "backreaction_omega_quadrupole_phase", "backreaction_omega_centers_of_mass"):
+        assert rec[name] == pytest.approx(rec0[name], rel=1e-12), name
+    assert rec["backreaction_power"] == pytest.approx(rec0["backreaction_power"], rel=1e-11)
+    scale = np.abs(ref.acceleration).max()
+    np.testing.assert_allclose(moved.acceleration, ref.acceleration, rtol=0, atol=1e-11 * scale)
+    # torque about the centre of mass; the total force is zero, so about any point
+    t_com = np.einsum("a,ai->i", m, np.cross(x + shift - rec["backreaction_center"],
+                                             moved.acceleration))
+    np.testing.assert_allclose(t_com, rec0["backreaction_torque"], rtol=0,
+                               atol=1e-11 * abs(rec0["backreaction_torque"][2]))
+    for res in (ref, moved):
+        net = m @ res.acceleration
+        assert np.abs(net).max() <= 1e-13 * scale * m.sum()
+    # the quadrupole diagnostics of the run see the same
+    a = qm.step_quadrupole(m, x, v, omega_estimator=estimator, all_estimators=True)
+    b = qm.step_quadrupole(m, x + shift, v + np.array([0.01, 0.02, 0.0]),
+                           omega_estimator=estimator, all_estimators=True)
+    for key in ("omega", "gw_luminosity"):
+        assert b[key] == pytest.approx(a[key], rel=1e-11), key
+    np.testing.assert_allclose(b["gw_torque"], a["gw_torque"], rtol=0,
+                               atol=1e-11 * abs(a["gw_torque"][2]))
+    np.testing.assert_allclose(b["quadrupole"], a["quadrupole"], rtol=0,
+                               atol=1e-12 * np.abs(a["quadrupole"]).max())
+
+
+def test_run_records_the_back_reactions_omega_and_the_alternatives(standin, tmp_path):
+    """Issue 14, item 5: with omega_estimator = "quadrupole_phase" the recorded omega (and
+    so gw_luminosity, gw_torque and the rho_2 part of quadrupole_dot) is that estimator's,
+    the alternatives are recorded as omega_<name>."""
+    from conftest import STANDIN_SCENE
+
+    from cfframe.evolve import Run
+    from cfframe.io import read_timeseries
+    from cfframe.scene import loads_scene
+
+    scene = STANDIN_SCENE + '\n[backreaction]\nname = "slow_motion"\n' \
+                            'omega_estimator = "quadrupole_phase"\n'
+    assert Run(loads_scene(scene, ["run.t_end=1.0"]), tmp_path / "run", quiet=True).execute() == 0
+    ts = read_timeseries(tmp_path / "run")
+    for name in qm.OMEGA_ESTIMATORS:
+        assert f"omega_{name}" in ts, name
+    np.testing.assert_array_equal(ts["omega"], ts["omega_quadrupole_phase"])
+    assert qm.omega_estimator_of(None) == "inertia"

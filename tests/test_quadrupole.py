@@ -164,6 +164,8 @@ def test_quadrupole_formulas_for_circular_binary_sympy():
 
 def test_step_quadrupole_adds_rho2_part_and_its_rotation():
     m, x, rt = random_cloud()
+    # about the centre of the weights m rho~ (step_quadrupole takes Q_1 about it)
+    x = x - (m * rt) @ x / (m * rt).sum()
     omega = 0.07
     v = omega * x @ qm.ROTATION_GENERATOR_Z.T
     rho2 = np.array([[0.5, 0.1, 0.0], [0.1, 0.2, 0.0], [0.0, 0.0, 0.9]])

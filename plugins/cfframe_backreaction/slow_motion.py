@@ -3,9 +3,20 @@
 The acceleration added to d u~_i/dt (Eq. 9) is, with the sign that removes energy
 (ERRATA.md, Eq. 45),
 
-    a_i = -N^2 h u^0 d_i chi = -N h gamma_n d_i chi,   chi = (1/5) x^k x^l Q^[5]_kl   (46)
+    a_i = -rho~ d_i chi,   chi = (1/5) x^k x^l Q^[5]_kl   (46),   rho~ = rho_1 / rho_*  (42)
 
-so ``d_i chi = (2/5) Q^[5]_il x^l``.  Q^[5] is estimated from the quadrupole rate as
+The weight is derived, not the paper's ``N^2 h u^0 = N h gamma_n``: since
+``dM_ADM/du~_a = m_a v_a`` (Eq. 40; docs/gw.md, tested in
+tests/test_backreaction_energy.py), the force removes ``dM_ADM/dt = sum m v.a =
+-(2/5) Q^[5]_kl sum m w v^k x^l``, which equals the quadrupole formula's particle part
+``-(1/5) Q^[5] : dQ_1/dt`` (Eq. 49) for every configuration iff ``w = rho~``, the weight
+of Q_1 (Eq. 48).  (``N h gamma_n`` is 1 in the flat limit as rho~ is, and ~10 % below it in
+an OV1 star.)  The rho_2 part of dQ/dt (Eqs. 50-51) is carried by no particle force.
+
+``d_i chi = (2/5) Q^[5]_il x^l``, with x measured from the centre X of the quadrupole's
+weights m rho~ (``cfframe.quadrupole.center_of_mass``; the moments and omega are taken
+about the same X), so that a binary displaced from the origin feels the same force and in
+the flat limit the force sums to zero.  Q^[5] is estimated from the quadrupole rate as
 ``16 omega^4 dQ/dt`` (Eq. 52; option ``fifth_derivative``), with dQ/dt from the particle
 velocities (Eq. 49) plus the rotating rho_2 part (Eqs. 50-51), and omega from the estimator
 chosen by ``omega_estimator``:
@@ -30,8 +41,8 @@ Recorded each step (the run loop writes the record into ``timeseries.h5``):
 estimators, ``backreaction_quadrupole_dot`` and ``backreaction_quadrupole_fifth`` (3, 3).
 The names ``quadrupole``, ``quadrupole_dot``, ``omega``, ``gw_luminosity``, ``gw_torque``
 are left to the run's own diagnostics (:func:`cfframe.quadrupole.step_quadrupole` at the
-synchronised velocities); the force sees the velocities of the hydro's current u~, which
-in the leapfrog lag the positions by half a step.
+synchronised velocities); the force sees the hydro's current u~,
+which the second-order step predicts to the force time t^n.
 
 The plugin keeps no history (every estimator is instantaneous), so ``extra_state`` is
 empty and a resumed run continues bit-identically.
@@ -78,7 +89,7 @@ class SlowMotion(BackReaction):
     Options = SlowMotionOptions
 
     def acceleration(self, t, hydro, metric, metric_at) -> BackReactionResult:
-        """``a_i = -N^2 h u^0 d_i chi`` at the particles, storage order of ``hydro``.
+        """``a_i = -rho~ d_i chi`` at the particles, storage order of ``hydro``.
 
         Reads ``hydro.positions``, masses and u~ from ``hydro.state()`` (which must be in
         the same storage order), ``lorentz_factor``, ``enthalpy``, ``rho`` and ``pressure``
@@ -97,7 +108,6 @@ class SlowMotion(BackReaction):
         pq.require("lorentz_factor", "enthalpy", "rho", "pressure", who="slow_motion")
         gamma = np.asarray(pq.lorentz_factor, dtype=float).reshape(n)
         enthalpy = np.asarray(pq.enthalpy, dtype=float).reshape(n)
-        lapse = np.asarray(metric_at.lapse, dtype=float).reshape(n)
 
         velocity = cf.coordinate_velocity(metric_at, state.u_tilde, gamma, enthalpy)
         rho_tilde = self._rho_tilde(gamma, pq, enthalpy, metric_at)
@@ -110,13 +120,16 @@ class SlowMotion(BackReaction):
                               self.options.fifth_derivative)
         if t < self.options.enabled_from:
             q5 = np.zeros((3, 3))
-        grad_chi = 0.4 * x @ q5                                   # d_i chi = (2/5) Q5_il x^l
-        acc = -(lapse * enthalpy * gamma)[:, None] * grad_chi     # N^2 h u^0 = N h gamma_n
+        # chi about the quadrupole's centre X (cfframe.quadrupole.center_of_mass)
+        grad_chi = 0.4 * (x - diag["quadrupole_center"]) @ q5    # d_i chi = (2/5) Q5_il x^l
+        # the weight of Q_1: sum m v.a = -(1/5) Q5 : dQ_1/dt (module docstring)
+        acc = -rho_tilde[:, None] * grad_chi
         if not np.all(np.isfinite(acc)):
             raise FloatingPointError("slow_motion: non-finite back-reaction acceleration")
         m = np.asarray(state.masses, dtype=float)
         record = {
             "backreaction_omega": diag["omega"],
+            "backreaction_center": diag["quadrupole_center"],
             "backreaction_quadrupole_dot": diag["quadrupole_dot"],
             "backreaction_quadrupole_fifth": q5,
             "backreaction_power": float(np.sum(m * np.einsum("ai,ai->a", velocity, acc))),
