@@ -199,6 +199,15 @@ class Run:
             self.eos = init.eos
         self.initial_info = dict(init.info)
         _validate_initial(init.state)
+        from .fields.solver import check_layout
+        from .initial_data.symmetry import check_symmetry
+        from .layout import particle_layout
+
+        check_symmetry(init.state, self.symmetry, init.metric)
+        st0 = init.state
+        check_layout(self.solver, particle_layout(st0.positions, st0.masses,
+                                                  st0.smoothing_length, symmetry=self.symmetry,
+                                                  ids=st0.ids))
         if self.out_dir.exists() and any(self.out_dir.iterdir()) and not self.overwrite:
             raise SceneError(f"output directory {str(self.out_dir)!r} is not empty "
                              "(use --resume to continue it, --overwrite to replace it, "

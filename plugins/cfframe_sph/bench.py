@@ -147,6 +147,18 @@ def _hydro_step(ctx):
     return s.acceleration(ctx["flat"])
 
 
+def _layout(ctx):
+    from cfframe.layout import particle_layout
+
+    return particle_layout(ctx["x"], ctx["m"], ctx["h"], ctx["rho"])
+
+
+def _one_body(ctx):
+    from cfframe.layout import single_body
+
+    return single_body(ctx["x"], ctx["m"], ctx["h"], ctx["rho"])
+
+
 def _sample(ctx):
     return ctx["sph"].sample(ctx["points"])
 
@@ -186,6 +198,10 @@ def benchmarks():
                                  notes="prepare (sort, Eq. 8, Eq. 12, EOS) + acceleration"))
     out.append(Benchmark("sph.sample", {"n": 100_000, "points": 3 * 2652, "threads": 1},
                          lambda: _context(100_000), _sample, _baseline, bare, threads=1))
+    out.append(Benchmark("layout.bodies", {"n": 100_000}, lambda: _context(100_000), _layout,
+                         _one_body, "single_body over all particles (centre and radii)",
+                         threads=1, notes="body detector (connected kernel supports) + "
+                         "one Body per component, run twice per step"))
     out.append(Benchmark("sph.startup", {"process": "fresh"}, _startup_context,
                          lambda c: c["run"](), lambda c: c["base"](),
                          "fresh python importing numpy"))
