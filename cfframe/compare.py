@@ -20,6 +20,9 @@ Problems (``cfframe compare --list``):
     the OV1 star in uniform rotation (u~ = h Omega x r with Omega = 0.02): the angular
     momentum by the surface integral (Eq. 43) against the matter integral (Eqs. 20, 44)
     over the same sampled matter; no exact metric exists, so J is the check.
+``moving-tov``
+    the OV1 star moved to (0, 5, 0) with u~_x = 0.05 in the star: J_z about the origin by
+    the surface integral (Eq. 43) against the matter's -y P_x (Eq. 44).
 
 Each rung of each solver runs in its own subprocess (``python -m cfframe.compare``), so
 its peak resident memory (``ru_maxrss``) is measured by the parent.
@@ -111,14 +114,19 @@ def _ov_star():
     return tov.solve(eos, adm_mass=1.0, radius=6.874)
 
 
-def _exact_sampler(star, omega: float = 0.0):
+def _exact_sampler(star, omega: float = 0.0, center=(0.0, 0.0, 0.0), velocity=None):
+    """The exact star's matter at points; ``center`` moves it, ``velocity`` gives every
+    point of the star that uniform u~ (a boosted star, not an equilibrium)."""
     eos = star.eos
+    c = np.asarray(center, dtype=float)
 
     def sampler(points, weights=None):
-        pts = np.asarray(points, dtype=float)
+        pts = np.asarray(points, dtype=float) - c
         prof = star.profile(np.linalg.norm(pts, axis=1))
         rho_star = np.where(np.linalg.norm(pts, axis=1) < star.radius, prof["rho_star"], 0.0)
         u = np.zeros_like(pts)
+        if velocity is not None:
+            u = np.where((rho_star > 0)[:, None], np.asarray(velocity, dtype=float), 0.0)
         if omega:
             # u~_i = h u_i with u_i = A^2 u^0 (v^i - N^i); slow rotation: v = Omega z x r
             v = omega * np.stack([-pts[:, 1], pts[:, 0], np.zeros(len(pts))], axis=1)
@@ -213,6 +221,28 @@ def _rotating_tov(solver, omega: float = 0.02):
             "_solve_seconds": t_solve, "_iterations": float(metric.record.iterations)}
 
 
+def _moving_tov(solver, center=(0.0, 5.0, 0.0), ux: float = 0.05):
+    """Eq. (43) about the origin for a moving star off the origin: J_z against Eq. (44),
+    -y_c P_x with P_x = u~_x int rho_* d^3x over the same sampled matter."""
+    star = _ov_star()
+    c = np.asarray(center, dtype=float)
+    layout = Layout(bodies=(Body(center=c, surface_radius=star.radius,
+                                 support_radius=star.radius,
+                                 axes=np.full(3, star.radius)),), symmetry="equatorial")
+    sampler = _exact_sampler(star, center=c, velocity=(ux, 0.0, 0.0))
+    t0 = time.perf_counter()
+    metric = solver.solve(sampler, star.eos, layout)
+    t_solve = time.perf_counter() - t0
+    xg, wg = np.polynomial.legendre.leggauss(200)
+    r = 0.5 * star.radius * (xg + 1)
+    rest_mass = float((0.5 * star.radius * wg) @ (4 * np.pi * r**2 * star.profile(r)["rho_star"]))
+    j_matter = -c[1] * ux * rest_mass
+    j_surface = np.asarray(metric.globals.get("angular_momentum_surface", np.full(3, np.nan)))
+    return {"angular_momentum": float(abs(j_surface[2] - j_matter) / abs(j_matter)),
+            "_j_matter": j_matter, "_j_surface": float(j_surface[2]),
+            "_solve_seconds": t_solve, "_iterations": float(metric.record.iterations)}
+
+
 PROBLEMS: dict[str, Problem] = {
     "gaussian": Problem("gaussian", "smooth source, linear Poisson, closed-form potential",
                         _gaussian),
@@ -224,6 +254,9 @@ PROBLEMS: dict[str, Problem] = {
                        "particles vs exact", _tov_sph, "spherical"),
     "rotating-tov": Problem("rotating-tov", "OV1 star in uniform rotation: surface J "
                             "(Eq. 43) vs matter J (Eq. 44)", _rotating_tov, "equatorial"),
+    "moving-tov": Problem("moving-tov", "OV1 star at (0, 5, 0) with u~_x = 0.05: surface J "
+                          "(Eq. 43, about the origin) vs -y P_x (Eq. 44)", _moving_tov,
+                          "equatorial"),
 }
 
 

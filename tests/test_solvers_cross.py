@@ -56,3 +56,14 @@ def test_surface_angular_momentum_matches_matter(solver):
     print(solver, res["errors"], res["extra"])
     assert res["errors"]["angular_momentum"] < bound
     assert res["extra"]["j_surface"] > 0  # same sense as the matter's rotation
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("solver", SOLVERS)
+def test_surface_angular_momentum_about_the_origin_of_a_moving_star(solver):
+    """Eq. (43) = Eq. (44) for a star moving off the origin: J_z = -y P_x (a solver that
+    takes J about its domain centre gets 0 here)."""
+    res = solve_problem("moving-tov", solver, {})
+    bound = {"spectral": 3e-4, "multigrid": 1e-2, "fem": 2e-2}.get(solver, 5e-2)
+    print(solver, res["errors"], res["extra"])
+    assert res["errors"]["angular_momentum"] < bound
