@@ -94,8 +94,13 @@ def test_test_particle_orbit_with_frame_dragging_is_second_order(caplog):
 
 # ----------------------------------------------------------------------------------------
 # A rotating and a boosted star with the full step (spectral field solves): positions and
-# max rho_* at t = 50 against a run at dt/16, at three dt (dividing 50).  Slow (about
-# 30 min each on one core): python -m pytest -m slow tests/test_step_order.py
+# max rho_* at t = 50 at three dt (dividing 50), the differences of successive runs fitted
+# for the order.  Slow (about 10 min each on one core):
+# python -m pytest -m slow tests/test_step_order.py
+# (Against a run at dt/16 instead, the boosted star gives the same orders, 2.04 and 1.99;
+# for the rotating star the dt/16 run's particles nearest the centre end 1.7e-4 from
+# every coarser run's, an offset independent of dt, so the particle maximum saturates
+# there while max rho_* still converges at order 2.01: docs/sph.md.)
 # ----------------------------------------------------------------------------------------
 MOVING_STAR = """\
 [scene]
@@ -107,6 +112,11 @@ gamma = 2.0
 k = 1.0
 [hydro]
 name = "sph"
+# the paper's h relaxation is a per-step map (h moves toward N_N by a fixed fraction every
+# step, whatever dt), so h lags its target by an amount proportional to dt: a first-order
+# term of its own (positions converge at order 1.2 with it on: docs/sph.md).  The step's
+# order is measured with h held fixed.
+adapt_smoothing = false
 [field_solver]
 name = "spectral"
 tolerance = 1e-9
@@ -133,8 +143,8 @@ MOTIONS = {"rotating": ["initial_data.rotation=0.01"],
 
 
 def star_convergence(motion, out, dts=(0.625, 0.3125, 0.15625)):
-    """Max position error (over particles) and relative error of max rho_* at t = 50, for
-    each dt, against the run at dts[0]/16.  Returns a dict of arrays."""
+    """Max position difference (over particles) and relative difference of max rho_* at
+    t = 50 between runs at successive dt.  Returns a dict of arrays (len(dts) - 1)."""
     import logging
 
     from cfframe.evolve import run
@@ -144,21 +154,20 @@ def star_convergence(motion, out, dts=(0.625, 0.3125, 0.15625)):
     logging.getLogger("cfframe").setLevel(logging.ERROR)
     out.mkdir(parents=True, exist_ok=True)
     (out / "moving_star.toml").write_text(MOVING_STAR)
-    finals = {}
-    for dt in (*dts, dts[0] / 16):
+    finals = []
+    for dt in dts:
         scene = load_scene(out / "moving_star.toml", [*MOTIONS[motion], f"run.dt_fixed={dt!r}",
                                                       "run.dt_fixed_over_cfl=true"])
         r = run(scene, out / f"{motion}-{dt:g}", overwrite=True)
         assert r.status == 0, r.message
         snap = read_snapshot(sorted((out / f"{motion}-{dt:g}").glob("snap_*.h5"))[-1])
         assert snap.time == pytest.approx(50.0)
-        finals[dt] = snap          # particles sorted by id
-    ref = finals[dts[0] / 16]
-    dx = np.array([np.max(np.linalg.norm(finals[dt].state.positions - ref.state.positions,
-                                         axis=1)) for dt in dts])
-    rho_ref = ref["Density"].max()
-    drho = np.array([abs(finals[dt]["Density"].max() / rho_ref - 1) for dt in dts])
-    return {"dt": np.array(dts), "dx": dx, "drho": drho}
+        finals.append(snap)        # particles sorted by id
+    dx = np.array([np.max(np.linalg.norm(a.state.positions - b.state.positions, axis=1))
+                   for a, b in zip(finals, finals[1:])])
+    drho = np.array([abs(a["Density"].max() / b["Density"].max() - 1)
+                     for a, b in zip(finals, finals[1:])])
+    return {"dt": np.array(dts[:-1]), "dx": dx, "drho": drho}
 
 
 @pytest.mark.slow
