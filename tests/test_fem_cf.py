@@ -195,9 +195,11 @@ def test_mesh_reuse_translation_and_limits(star):
     with pytest.raises(ValueError, match="beyond the outer sphere"):
         solver(inner_radius_factor=0.5, outer_radius_factor=1.2).discretize(Layout(bodies=(
             Body(np.zeros(3), star.radius, 1.5 * star.radius),), symmetry="spherical"))
-    with pytest.raises(NotImplementedError, match="binary"):
+    # two bodies are one binary mesh (tests/test_fem_binary.py), never under l = 0 only
+    with pytest.raises(ValueError, match="two-body layout cannot be solved under spherical"):
         s.discretize(Layout(bodies=(Body(np.zeros(3), 1.0, 1.0),
-                                    Body(np.ones(3) * 5, 1.0, 1.0))))
+                                    Body(np.array([5.0, 0, 0]), 1.0, 1.0)),
+                            symmetry="spherical"))
 
 
 def test_warm_start_after_the_star_moved(star):

@@ -24,42 +24,13 @@ from cfframe.fields import check_layout, solve_cf, vacuum_partition
 from cfframe.interfaces import Body, DomainSet, Layout, MatterSample
 
 sys.path.insert(0, str(Path(__file__).parent))
-from _spectral_tov_reference import isotropic_tov  # noqa: E402
+from _binary_stars import TOV, binary_layout, stars_sampler  # noqa: E402
 
-TOV = isotropic_tov()
 EOS = registry.create("eos", "polytrope", gamma=2.0, k=100.0)
 SEPARATION = 24.0  # 2.95 stellar radii: a gap of 7.7 between the surfaces
 CENTERS = (np.array([SEPARATION / 2, 0.0, 0.0]), np.array([-SEPARATION / 2, 0.0, 0.0]))
 #: stars in contact (surfaces overlap: 12 < 2 r_s = 16.3), the partition's hardest case
 CONTACT = (np.array([6.0, 0.0, 0.0]), np.array([-6.0, 0.0, 0.0]))
-
-
-def stars_sampler(centers, velocity=None):
-    """Exact OV stars at ``centers``; ``weights`` (one per star) select them, as the
-    per-particle weights of a body select its particles.  ``velocity``: u~ in every star."""
-    centers = [np.asarray(c, dtype=float) for c in centers]
-
-    def sampler(points, weights=None):
-        w = np.ones(len(centers)) if weights is None else np.asarray(weights, dtype=float)
-        rs = np.zeros(len(points))
-        for c, wi in zip(centers, w):
-            rho, _, A = TOV.profile(np.linalg.norm(points - c, axis=1))
-            rs += wi * A**3 * rho
-        u = np.zeros((len(points), 3))
-        if velocity is not None:
-            u[rs > 0] = velocity
-        return MatterSample(rs, np.full(len(points), TOV.k), u)
-
-    return sampler
-
-
-def binary_layout(centers, radii=None, symmetry="equatorial"):
-    n = len(centers)
-    radii = [TOV.radius] * n if radii is None else radii
-    return Layout(bodies=tuple(Body(center=np.asarray(c, dtype=float), surface_radius=r,
-                                    support_radius=r, weights=np.eye(n)[i])
-                               for i, (c, r) in enumerate(zip(centers, radii))),
-                  symmetry=symmetry)
 
 
 @pytest.fixture(scope="module")

@@ -2,7 +2,8 @@
 (:class:`cfframe.interfaces.Discretization`).
 
 Nodes are the Lagrange nodes (P1: vertices; P2: vertices and edge nodes) of the graded
-ball mesh (:mod:`.mesh`) translated to the body's centre.  A batch of fields ``(k, q)``
+ball mesh (:mod:`.mesh`) translated to the body's centre, or of the mesh around both
+stars of a binary (:mod:`.binary_mesh`) translated to its centre.  A batch of fields ``(k, q)``
 is solved / differentiated / evaluated row by row with each row's parity: scalars are
 even under the sector's reflections; with ``vector=True`` the rows are Cartesian vector
 components (3j, 3j+1, 3j+2 = x, y, z), the component along a symmetry axis being odd
@@ -34,12 +35,13 @@ __all__ = ["FEMDiscretization"]
 
 
 class FEMDiscretization(Discretization):
-    """Finite elements on a ball mesh centred on ``center``.
+    """Finite elements on a ball (or binary) mesh centred on ``center``.
 
     Parameters
     ----------
     ops : the assembled :class:`~.spaces.FEMOperators` (shared by translated copies)
-    center : (3,) position of the mesh centre (the body's centre of mass)
+    center : (3,) position of the mesh centre (the body's centre of mass; for a binary the
+        centre of the sphere holding both stars)
     symmetry : "none", "equatorial" or "spherical" (must match the mesh sector)
     gradient_at_points : "recovered" or "element" (see :mod:`.evaluator`)
     gradient_recovery : nodal gradients by L2 "projection", element "averaging", or "auto"

@@ -38,7 +38,7 @@ from functools import cached_property
 import numpy as np
 
 __all__ = ["BallMeshSpec", "BallMesh", "build_ball_mesh", "SECTORS", "SECTOR_FRACTION",
-           "sector_for_symmetry"]
+           "sector_for_symmetry", "skfem_mesh_of"]
 
 #: Meshed part of the ball for each sector; the symmetry planes are ``x_i = 0`` for the
 #: axes listed.
@@ -183,29 +183,35 @@ class BallMesh:
     def skfem_mesh(self, degree: int = 1):
         """The scikit-fem mesh: ``MeshTet1`` (straight) or ``MeshTet2`` (curved, edge nodes
         on the smooth map)."""
-        from skfem import MeshTet1, MeshTet2
-
-        m1 = MeshTet1(self.p, self.t)
-        if degree == 1:
-            return m1
-        if degree != 2:
-            raise ValueError(f"fem mesh: degree = {degree!r}; expected 1 or 2")
-        m2 = MeshTet2.from_mesh(m1)
-        nv = self.nvertices
-        doflocs = np.array(m2.doflocs, copy=True)
-        # MeshTet2 numbers the edge nodes after the vertices, in the order of m1.edges
-        mid = 0.5 * (self.p[:, m1.edges[0]] + self.p[:, m1.edges[1]])
-        if doflocs.shape[1] != nv + m1.edges.shape[1] or \
-                not np.allclose(doflocs[:, nv:], mid, rtol=0, atol=1e-12 * self.spec.outer_radius):
-            raise RuntimeError("fem mesh: unexpected node numbering of skfem.MeshTet2")
-        doflocs[:, nv:] = self.edge_midpoints(m1.edges)
-        return MeshTet2(doflocs, m1.t)
+        return skfem_mesh_of(self, degree)
 
     def describe(self) -> dict:
         sp = self.spec
         return {"inner_radius": sp.inner_radius, "outer_radius": sp.outer_radius,
                 "cells": sp.cells, "layers": sp.layers, "radial_aspect": sp.radial_aspect,
                 "sector": sp.sector, "vertices": self.nvertices, "tetrahedra": self.nelements}
+
+
+def skfem_mesh_of(mesh, degree: int = 1):
+    """The scikit-fem mesh of a ball or binary mesh (``p``, ``t``, ``edge_midpoints``):
+    ``MeshTet1`` (straight) or ``MeshTet2`` (edge nodes on the mesh's smooth map)."""
+    from skfem import MeshTet1, MeshTet2
+
+    m1 = MeshTet1(mesh.p, mesh.t)
+    if degree == 1:
+        return m1
+    if degree != 2:
+        raise ValueError(f"fem mesh: degree = {degree!r}; expected 1 or 2")
+    m2 = MeshTet2.from_mesh(m1)
+    nv = mesh.nvertices
+    doflocs = np.array(m2.doflocs, copy=True)
+    # MeshTet2 numbers the edge nodes after the vertices, in the order of m1.edges
+    mid = 0.5 * (mesh.p[:, m1.edges[0]] + mesh.p[:, m1.edges[1]])
+    if doflocs.shape[1] != nv + m1.edges.shape[1] or \
+            not np.allclose(doflocs[:, nv:], mid, rtol=0, atol=1e-12 * mesh.spec.outer_radius):
+        raise RuntimeError("fem mesh: unexpected node numbering of skfem.MeshTet2")
+    doflocs[:, nv:] = mesh.edge_midpoints(m1.edges)
+    return MeshTet2(doflocs, m1.t)
 
 
 def _core(n: int, sector: str):

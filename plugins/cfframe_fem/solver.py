@@ -11,6 +11,11 @@ convergence test and :class:`~cfframe.fields.CFMetric` it reuses unchanged.  The
 star, which the outer condition (Robin ``d_n u + u/R = 0`` or the exact multipole DtN
 map, :mod:`.boundary`) then treats exactly.
 
+Binaries (``max_bodies = 2``): one mesh around both stars (:mod:`.binary_mesh`), graded
+to the single star's element size inside each star's ball and centred on the centre of
+the smallest sphere holding both (:meth:`FEMSolver.binary_mesh_spec`); it is one domain
+set carrying all the matter (body None: the sources are not split).
+
 Mesh reuse.  The radii are rounded up on the geometric grid ``(1 + remesh_step)^j``, so
 the mesh -- and everything assembled on it, AMG hierarchies included -- is reused while
 the star's radius stays in one grid cell, translated with the body's centre; the previous
@@ -33,6 +38,7 @@ from cfframe.fields.options import CFIterationOptions
 from cfframe.interfaces import DomainSet, Layout
 from cfframe.options import option
 
+from .binary_mesh import BinaryMeshSpec, build_binary_mesh
 from .discretization import FEMDiscretization
 from .mesh import BallMeshSpec, build_ball_mesh, sector_for_symmetry
 from .spaces import FEMOperators
@@ -92,9 +98,11 @@ def _round_up(radius: float, step: float) -> float:
 
 
 class FEMSolver(CFFieldSolver):
-    """Finite-element field solver on a graded ball mesh (module docstring)."""
+    """Finite-element field solver on a graded ball mesh (module docstring); a binary is
+    solved on one mesh around both stars (:meth:`binary_mesh_spec`)."""
 
     Options = FEMOptions
+    max_bodies = 2
     _CACHE = 2
 
     def __init__(self, options=None):
@@ -113,7 +121,7 @@ class FEMSolver(CFFieldSolver):
     def _symmetry(self, layout: Layout) -> str:
         return layout.symmetry if self.options.symmetry == "layout" else self.options.symmetry
 
-    def mesh_spec(self, layout: Layout, previous: BallMeshSpec | None = None) -> BallMeshSpec:
+    def mesh_spec(self, layout: Layout, previous=None):
         """The mesh for this layout (radii rounded up, module docstring).
 
         ``previous`` (the mesh of the previous metric) is kept while it still fits: its
@@ -122,9 +130,12 @@ class FEMSolver(CFFieldSolver):
         value from switching meshes every step; it depends only on the previous metric,
         which a checkpoint restores, so a resumed run makes the same choices.
         """
+        if len(layout.bodies) == 2:
+            return self.binary_mesh_spec(layout, previous)[0]
         if len(layout.bodies) != 1:
-            raise NotImplementedError("fem: binary layouts are not implemented yet (one mesh "
-                                      "around both stars is the plan)")
+            raise ValueError(f"fem: a layout of {len(layout.bodies)} bodies; one or two")
+        if not isinstance(previous, BallMeshSpec):
+            previous = None
         o = self.options
         body = layout.bodies[0]
         radius = body.support_radius if o.radius_from == "support" else body.surface_radius
@@ -145,14 +156,97 @@ class FEMSolver(CFFieldSolver):
                              f"outer_radius_factor")
         return BallMeshSpec(r_in, r_out, o.cells, o.radial_aspect, sector)
 
-    def operators(self, spec: BallMeshSpec) -> FEMOperators:
+    def _body_radius(self, body) -> float:
+        o = self.options
+        radius = body.support_radius if o.radius_from == "support" else body.surface_radius
+        if not (np.isfinite(radius) and radius > 0):
+            raise ValueError(f"fem: body {o.radius_from} radius {radius!r} cannot size a mesh")
+        return float(radius)
+
+    def binary_mesh_spec(self, layout: Layout, previous=None):
+        """The mesh around both stars of a two-body layout and its centre: ``(spec, c0)``.
+
+        * centre ``c0``: the centre of the smallest sphere holding both stars' balls of
+          radius ``inner_radius_factor x radius`` (the point half-way between the far
+          ends of the two balls along the line of centres; the midpoint of the centres
+          for equal radii -- not the centre of mass, which would put the lighter star
+          farther out and need a larger sphere); ``z = 0`` under equatorial symmetry;
+        * fine balls: about each star's centre, radius ``inner_radius_factor x radius``
+          rounded up on the grid ``(1 + remesh_step)^j`` as the single star's ``R_in``;
+          element size ``r_k / cells`` inside (:mod:`.binary_mesh`);
+        * ``R_out = outer_radius_factor x R_enc``, ``R_enc`` the radius about ``c0`` of
+          the sphere holding both fine balls (the single star's ``R_in``): the same
+          option measured from the mesh centre, so both stars fit whatever their
+          separation.
+
+        ``previous`` (the mesh of the previous metric) is kept while each star's needed
+        ball, about its centre relative to the new ``c0``, still lies in that star's
+        fine ball and the fine ball is at most one grid step larger than needed (the
+        single star's hysteresis; the mesh is translated with ``c0``).  An orbiting
+        binary therefore changes mesh every few degrees of orbit -- the box grading is
+        aligned with the axes -- which costs an assembly each time; the choice depends
+        only on the layout and the previous metric, so a resumed run makes it the same.
+        """
+        o = self.options
+        sector = sector_for_symmetry(self._symmetry(layout))
+        if sector == "octant":
+            raise ValueError("fem: a two-body layout cannot be solved under spherical "
+                             "symmetry (set symmetry = 'equatorial' or 'none')")
+        centers = np.array([np.asarray(b.center, dtype=float).reshape(3)
+                            for b in layout.bodies])
+        if not np.all(np.isfinite(centers)):
+            raise ValueError(f"fem: body centres {centers.tolist()} must be finite")
+        needed = np.array([o.inner_radius_factor * self._body_radius(b)
+                           for b in layout.bodies])
+        axis = centers[1] - centers[0]
+        dist = float(np.linalg.norm(axis))
+        u = axis / dist if dist > 0 else np.zeros(3)
+        c0 = 0.5 * ((centers[0] - needed[0] * u) + (centers[1] + needed[1] * u))
+        if dist + needed[0] <= needed[1] or dist + needed[1] <= needed[0]:
+            c0 = centers[int(np.argmax(needed))].copy()  # one ball holds the other
+        if sector == "half":
+            c0[2] = 0.0
+            centers[:, 2] = 0.0
+        rel = centers - c0
+        radii = [_round_up(r, o.remesh_step) for r in needed]
+        if isinstance(previous, BinaryMeshSpec) and previous.cells == o.cells \
+                and previous.sector == sector and previous.radial_aspect == o.radial_aspect \
+                and len(previous.radii) == 2:
+            pc = np.asarray(previous.centers, dtype=float)
+            fits = all(np.linalg.norm(rel[k] - pc[k]) + needed[k] <= previous.radii[k]
+                       <= radii[k] * (1.0 + o.remesh_step) * (1 + 1e-12) for k in range(2))
+            if fits and previous.outer_radius == o.outer_radius_factor \
+                    * previous.enclosing_radius:
+                spec = previous
+                self._check_support(layout, rel, spec.outer_radius)
+                return spec, c0
+        fine = tuple(tuple(float(v) for v in c) for c in rel)
+        r_enc = float(np.max(np.linalg.norm(rel, axis=1) + np.asarray(radii)))
+        r_out = o.outer_radius_factor * r_enc
+        self._check_support(layout, rel, r_out)
+        spec = BinaryMeshSpec(fine, tuple(radii), o.cells, r_out, o.radial_aspect, sector)
+        return spec, c0
+
+    @staticmethod
+    def _check_support(layout, rel, r_out):
+        for k, body in enumerate(layout.bodies):
+            reach = float(np.linalg.norm(rel[k])) + float(body.support_radius)
+            if not reach <= r_out:
+                raise ValueError(f"fem: the matter of body {k} (support radius "
+                                 f"{body.support_radius:.6g}) reaches {reach:.6g} from the "
+                                 f"mesh centre, beyond the outer sphere R_out = {r_out:.6g}; "
+                                 f"raise outer_radius_factor")
+
+    def operators(self, spec) -> FEMOperators:
         """Assembled operators of ``spec`` (cached: built once per mesh)."""
         o = self.options
         key = (spec, o.degree, o.boundary, o.l_max, o.linear_tolerance,
                o.linear_max_iterations)
         ops = self._operators.get(key)
         if ops is None:
-            ops = FEMOperators(build_ball_mesh(spec), o.degree, o.boundary, o.l_max,
+            mesh = build_binary_mesh(spec) if isinstance(spec, BinaryMeshSpec) \
+                else build_ball_mesh(spec)
+            ops = FEMOperators(mesh, o.degree, o.boundary, o.l_max,
                                linear_tolerance=o.linear_tolerance,
                                linear_max_iterations=o.linear_max_iterations)
             self._operators[key] = ops
@@ -164,16 +258,24 @@ class FEMSolver(CFFieldSolver):
 
     def discretize(self, layout: Layout, previous=None) -> FEMDiscretization:
         """The discretization for ``layout`` (``previous``: the previous metric, whose mesh
-        is kept while it fits, see :meth:`mesh_spec`)."""
-        spec = self.mesh_spec(layout, _previous_spec(previous))
-        return FEMDiscretization(self.operators(spec), layout.bodies[0].center,
+        is kept while it fits, see :meth:`mesh_spec`); a binary's mesh is centred on the
+        point of :meth:`binary_mesh_spec`."""
+        if len(layout.bodies) == 2:
+            spec, center = self.binary_mesh_spec(layout, _previous_spec(previous))
+        else:
+            spec = self.mesh_spec(layout, _previous_spec(previous))
+            center = layout.bodies[0].center
+        return FEMDiscretization(self.operators(spec), center,
                                  self._symmetry(layout),
                                  gradient_at_points=self.options.gradient_at_points,
                                  gradient_recovery=self.options.gradient_recovery)
 
     def domain_sets(self, layout: Layout, previous=None) -> list[DomainSet]:
-        """One ball mesh about the body (one body only: ``max_bodies = 1``)."""
-        return [DomainSet(self.discretize(layout, previous), 0)]
+        """One mesh covering every body: the ball about a single star (its set carries body
+        0), or the mesh around both stars of a binary (one set carrying all the matter,
+        body None: no split of the sources)."""
+        return [DomainSet(self.discretize(layout, previous),
+                          0 if len(layout.bodies) == 1 else None)]
 
     def warm_start_for(self, sets, previous):
         """The start of the core's CF iteration on the new mesh.
@@ -190,6 +292,9 @@ class FEMSolver(CFFieldSolver):
 
         The angular momentum of the solve's globals is the core's surface integral on the
         outer sphere (exact at a finite radius, where Eq. 43 with N = A = 1 is not).
+
+        A binary takes the same path: its mesh is kept (translated with the mesh centre)
+        while it fits, and then the node values are carried along as they are.
         """
         disc = sets[0].discretization
         form = self.options.formulation
@@ -217,8 +322,7 @@ class FEMSolver(CFFieldSolver):
         if int(d["degree"]) != o.degree or d["boundary"] != o.boundary \
                 or int(d["l_max"]) != o.l_max:
             return None
-        spec = BallMeshSpec(float(d["inner_radius"]), float(d["outer_radius"]), int(d["cells"]),
-                            float(d["radial_aspect"]), str(d["sector"]))
+        spec = spec_from_description(d)
         return FEMDiscretization(self.operators(spec), np.asarray(d["center"], dtype=float),
                                  str(d["symmetry"]),
                                  gradient_at_points=str(d["gradient_at_points"]),
@@ -255,7 +359,16 @@ class _WarmStartOnly:
 
 
 _SPEC_KEYS = ("inner_radius", "outer_radius", "cells", "radial_aspect", "sector", "degree",
-              "boundary", "l_max")
+              "boundary", "l_max", "mesh", "fine_centers", "fine_radii", "growth")
+
+
+def spec_from_description(d) -> BallMeshSpec | BinaryMeshSpec:
+    """The mesh spec of a discretization's ``describe()`` (ball, or binary if
+    ``d["mesh"] == "binary"``)."""
+    if d.get("mesh") == "binary":
+        return BinaryMeshSpec.from_description(d)
+    return BallMeshSpec(float(d["inner_radius"]), float(d["outer_radius"]), int(d["cells"]),
+                        float(d["radial_aspect"]), str(d["sector"]))
 
 
 def _translated_warm_start(disc, previous, formulation: str):
@@ -281,7 +394,7 @@ def _translated_warm_start(disc, previous, formulation: str):
     return CFWarmStart(formulation, disc.nodes, np.array(ws.values, dtype=float), ws.metric)
 
 
-def _previous_spec(previous) -> BallMeshSpec | None:
+def _previous_spec(previous) -> BallMeshSpec | BinaryMeshSpec | None:
     """The mesh of a previous fem metric (from its state), or None."""
     if previous is None:
         return None
@@ -292,7 +405,6 @@ def _previous_spec(previous) -> BallMeshSpec | None:
     if not d or "sector" not in d or "cells" not in d:
         return None
     try:
-        return BallMeshSpec(float(d["inner_radius"]), float(d["outer_radius"]), int(d["cells"]),
-                            float(d["radial_aspect"]), str(d["sector"]))
-    except (KeyError, ValueError):
+        return spec_from_description(d)
+    except (KeyError, ValueError, TypeError):
         return None
