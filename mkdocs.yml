@@ -40,6 +40,7 @@ nav:
       - Multigrid (cross-check): multigrid.md
       - Finite elements (cross-check): fem.md
       - Comparison and failure envelopes: compare.md
+      - Binary field solves: binary-field-solves.md
   - Paper runs:
       - OV stars (OV1-OV3): ov-tests.md
       - Dust collapse (DC5, DC10, DC50): dust-collapse.md
