@@ -23,6 +23,19 @@ Problems (``cfframe compare --list``):
 ``moving-tov``
     the OV1 star moved to (0, 5, 0) with u~_x = 0.05 in the star: J_z about the origin by
     the surface integral (Eq. 43) against the matter's -y P_x (Eq. 44).
+``two-stars``
+    two OV1 stars at rest, centres 3 radii apart on the x axis (equatorial symmetry), the
+    exact TOV matter at the nodes, each star selected by its body's weights; solved by
+    every solver declaring ``max_bodies >= 2`` (the others get one refusal row).  No
+    closed form: the surface ADM mass (Eq. 41) against the volume form (Eq. 21), an
+    identity of the exact solution, and N, A at 400 probe points (r <= 4.5 R) and the ADM
+    mass against the reference solver's finest rung (spectral 25x17x16; run once in its
+    own subprocess when the comparison did not include it).
+``two-spheres``
+    two n = 1 polytropes of M/R = 1e-9 three radii apart, at rest: the full CF solve in
+    weak field against the closed-form Newtonian potential Phi of the pair
+    (:mod:`cfframe.exact.weak_field`): max |ln N - Phi| and max |ln A + Phi| relative to
+    max |Phi| (the O(M/R) post-Newtonian terms: 7e-10, 1.2e-9).
 
 Each rung of each solver runs in its own subprocess (``python -m cfframe.compare``), so
 its peak resident memory (``ru_maxrss``) is measured by the parent.
@@ -55,6 +68,12 @@ class Problem:
     description: str
     run: Callable[[Any], dict[str, float]]
     symmetry: str = "none"
+    #: bodies of the problem's layout: a solver declaring fewer (``max_bodies``) is not run
+    #: but given one refusal row
+    bodies: int = 1
+    #: a problem without an exact answer: the solver whose finest rung is the reference of
+    #: the ``_probe_*`` values every rung returns (``q_vs_<solver>_<rung>`` errors)
+    reference: str | None = None
 
 
 def _probe_points(radius: float, n: int = 2000, seed: int = 3, symmetry: str = "none"):
@@ -114,24 +133,55 @@ def _ov_star():
     return tov.solve(eos, adm_mass=1.0, radius=6.874)
 
 
+def _exact_matter(star, pts, omega: float = 0.0, velocity=None):
+    """rho_* and u~ of the exact star at ``pts`` (relative to its centre)."""
+    r = np.linalg.norm(pts, axis=1)
+    prof = star.profile(r)
+    rho_star = np.where(r < star.radius, prof["rho_star"], 0.0)
+    u = np.zeros_like(pts)
+    if velocity is not None:
+        u = np.where((rho_star > 0)[:, None], np.asarray(velocity, dtype=float), 0.0)
+    if omega:
+        # u~_i = h u_i with u_i = A^2 u^0 (v^i - N^i); slow rotation: v = Omega z x r
+        v = omega * np.stack([-pts[:, 1], pts[:, 0], np.zeros(len(pts))], axis=1)
+        u = (prof["enthalpy"] * prof["conformal_factor"] ** 2 / prof["lapse"])[:, None] * v
+        u[rho_star == 0] = 0.0
+    return rho_star, u
+
+
 def _exact_sampler(star, omega: float = 0.0, center=(0.0, 0.0, 0.0), velocity=None):
     """The exact star's matter at points; ``center`` moves it, ``velocity`` gives every
     point of the star that uniform u~ (a boosted star, not an equilibrium)."""
+    return _exact_stars_sampler(star, [center], omega=omega, velocity=velocity)
+
+
+def _exact_stars_sampler(star, centers, omega: float = 0.0, velocity=None):
+    """Copies of the exact star at ``centers`` (not overlapping).  ``weights`` (one per
+    star), as a body's per-particle weights select its particles, scale each star's
+    matter (``np.eye(2)[q]``: star q alone); None: all of them."""
     eos = star.eos
-    c = np.asarray(center, dtype=float)
+    cs = [np.asarray(c, dtype=float).reshape(3) for c in centers]
+    for i in range(len(cs)):
+        for j in range(i):
+            if np.linalg.norm(cs[i] - cs[j]) < 2 * star.radius:
+                raise ValueError(f"exact stars at {cs[j].tolist()} and {cs[i].tolist()} "
+                                 f"overlap (radius {star.radius})")
 
     def sampler(points, weights=None):
-        pts = np.asarray(points, dtype=float) - c
-        prof = star.profile(np.linalg.norm(pts, axis=1))
-        rho_star = np.where(np.linalg.norm(pts, axis=1) < star.radius, prof["rho_star"], 0.0)
+        pts = np.asarray(points, dtype=float)
+        w = np.ones(len(cs)) if weights is None else np.asarray(weights, dtype=float)
+        if w.shape != (len(cs),):
+            raise ValueError(f"exact-star sampler: weights {w.shape}, expected one per star "
+                             f"({len(cs)})")
+        rho_star = np.zeros(len(pts))
         u = np.zeros_like(pts)
-        if velocity is not None:
-            u = np.where((rho_star > 0)[:, None], np.asarray(velocity, dtype=float), 0.0)
-        if omega:
-            # u~_i = h u_i with u_i = A^2 u^0 (v^i - N^i); slow rotation: v = Omega z x r
-            v = omega * np.stack([-pts[:, 1], pts[:, 0], np.zeros(len(pts))], axis=1)
-            u = (prof["enthalpy"] * prof["conformal_factor"] ** 2 / prof["lapse"])[:, None] * v
-            u[rho_star == 0] = 0.0
+        for c, wq in zip(cs, w):
+            rho_q, u_q = _exact_matter(star, pts - c, omega, velocity)
+            if len(cs) == 1:
+                rho_star, u = wq * rho_q, u_q
+                continue
+            rho_star = rho_star + wq * rho_q
+            u = np.where((wq * rho_q > 0)[:, None], u_q, u)  # supports are disjoint
         return MatterSample(rho_star, np.full(len(pts), eos.reference_entropy), u)
 
     return sampler
@@ -243,6 +293,111 @@ def _moving_tov(solver, center=(0.0, 5.0, 0.0), ux: float = 0.05):
             "_solve_seconds": t_solve, "_iterations": float(metric.record.iterations)}
 
 
+def _pair_layout(radius: float, separation: float, symmetry: str = "equatorial") -> Layout:
+    """Two bodies of ``radius`` on the x axis, ``separation`` apart about the origin; body q
+    carries the weights ``np.eye(2)[q]`` (its star, for the exact-star samplers)."""
+    centers = (np.array([separation / 2, 0.0, 0.0]), np.array([-separation / 2, 0.0, 0.0]))
+    return Layout(bodies=tuple(Body(center=c, surface_radius=radius, support_radius=radius,
+                                    axes=np.full(3, radius), weights=np.eye(2)[q])
+                               for q, c in enumerate(centers)), symmetry=symmetry)
+
+
+def _refuse_bodies(solver, layout):
+    """The solver's one-line refusal of a layout with more bodies than it solves."""
+    from .fields.solver import check_layout
+
+    check_layout(solver, layout)
+
+
+#: probe points of the two-body problems: the ball of 3 stellar radii about the centre of
+#: mass (both stars and the gap), z >= 0; fewer than the single-star problems' since they
+#: travel to the parent (differences to the reference solve)
+_PAIR_PROBES = 400
+
+
+def _two_stars(solver, separation: float = 3.0):
+    """Two exact OV1 stars ``separation`` radii apart (centres), at rest, equatorial
+    symmetry: no closed form, so the surface ADM mass (Eq. 41) against the volume form
+    (Eq. 21, partition of unity over the sets) -- an identity of the exact solution -- and
+    N, A at probe points (returned to the parent, which takes the difference to the
+    reference solver's finest rung)."""
+    star = _ov_star()
+    layout = _pair_layout(star.radius, separation * star.radius)
+    _refuse_bodies(solver, layout)
+    sampler = _exact_stars_sampler(star, [b.center for b in layout.bodies])
+    t0 = time.perf_counter()
+    metric = solver.solve(sampler, star.eos, layout)
+    t_solve = time.perf_counter() - t0
+    pts = _probe_points(1.5 * separation * star.radius, n=_PAIR_PROBES, symmetry="equatorial")
+    m = metric.at(pts)
+    g = metric.globals
+    m_s = float(g.get("adm_mass_surface", np.nan))
+    m_v = float(g.get("adm_mass_volume", np.nan))
+    return {"adm_mass_identity": abs(m_s / m_v - 1),
+            "_adm_mass_surface": m_s, "_adm_mass_volume": m_v,
+            "_rest_mass_volume": float(g.get("rest_mass_volume", np.nan)),
+            "_rest_mass_exact": 2 * float(star.baryon_mass),
+            "_probe_lapse": m.lapse, "_probe_conformal_factor": m.conformal_factor,
+            "_probe_adm_mass": [m_s],
+            "_solve_seconds": t_solve, "_iterations": float(metric.record.iterations)}
+
+
+def _log_lapse_and_conformal(metric, pts):
+    """ln N and ln A at ``pts`` without the cancellation of ln(1 + 1e-6): from the
+    primitive fields of a :class:`~cfframe.fields.CFMetric` (nu, beta or psi - 1,
+    N psi - 1), else from N and A."""
+    prim = getattr(metric, "primitives", None)
+    form = getattr(metric, "formulation", None)
+    if prim is not None and form in ("nu_beta", "psi"):
+        v, _ = prim(pts, gradient=False)
+        if form == "nu_beta":
+            return v[0], v[1] - v[0]
+        return np.log1p(v[1]) - np.log1p(v[0]), 2.0 * np.log1p(v[0])
+    m = metric.at(pts)
+    return np.log(m.lapse), np.log(m.conformal_factor)
+
+
+def _two_spheres(solver, separation: float = 3.0, compactness: float = 1e-9,
+                 radius: float = 8.0):
+    """Two n = 1 polytropes (M/R = ``compactness``) ``separation`` radii apart, at rest,
+    equatorial symmetry, the full CF solve: in weak field ln N -> Phi and ln A -> -Phi,
+    Phi the Newtonian potential of the pair (closed form, superposed), up to O(M/R)
+    relative.  Errors: max |ln N - Phi| and max |ln A + Phi| at probe points, relative to
+    max |Phi|.  That O(M/R) term is measured as 0.74 M/R (N) and 1.25 M/R (A), linear in
+    M/R from 1e-6 to 1e-10; at M/R = 1e-9 it lies below every solver's discretisation error
+    but spectral's from 17 x 13 x 12 on (2e-12 there), whose errors show the floor."""
+    from . import registry
+    from .exact.weak_field import polytrope_n1_density, polytrope_n1_potential
+
+    mass = compactness * radius
+    # the n = 1 equilibrium constant, R = sqrt(pi k / 2) (G = 1): P / rho ~ M / R as well
+    eos = registry.create("eos", "polytrope", gamma=2.0, k=2 * radius**2 / math.pi)
+    layout = _pair_layout(radius, separation * radius)
+    _refuse_bodies(solver, layout)
+    centers = [b.center for b in layout.bodies]
+
+    def sampler(points, weights=None):
+        pts = np.asarray(points, dtype=float)
+        w = np.ones(2) if weights is None else np.asarray(weights, dtype=float)
+        rho = sum(wq * polytrope_n1_density(np.linalg.norm(pts - c, axis=1), mass, radius)
+                  for wq, c in zip(w, centers))
+        return MatterSample(rho, np.full(len(pts), eos.reference_entropy),
+                            np.zeros_like(pts))
+
+    t0 = time.perf_counter()
+    metric = solver.solve(sampler, eos, layout)
+    t_solve = time.perf_counter() - t0
+    pts = _probe_points(1.5 * separation * radius, symmetry="equatorial")
+    phi = sum(polytrope_n1_potential(np.linalg.norm(pts - c, axis=1), mass, radius)
+              for c in centers)
+    ln_n, ln_a = _log_lapse_and_conformal(metric, pts)
+    scale = float(np.max(np.abs(phi)))
+    return {"potential": float(np.max(np.abs(ln_n - phi))) / scale,
+            "conformal_potential": float(np.max(np.abs(ln_a + phi))) / scale,
+            "_max_abs_phi": scale, "_compactness": compactness,
+            "_solve_seconds": t_solve, "_iterations": float(metric.record.iterations)}
+
+
 PROBLEMS: dict[str, Problem] = {
     "gaussian": Problem("gaussian", "smooth source, linear Poisson, closed-form potential",
                         _gaussian),
@@ -257,6 +412,12 @@ PROBLEMS: dict[str, Problem] = {
     "moving-tov": Problem("moving-tov", "OV1 star at (0, 5, 0) with u~_x = 0.05: surface J "
                           "(Eq. 43, about the origin) vs -y P_x (Eq. 44)", _moving_tov,
                           "equatorial"),
+    "two-stars": Problem("two-stars", "two OV1 stars at rest 3 radii apart (equatorial): "
+                         "surface vs volume ADM mass; N, A vs spectral's finest rung",
+                         _two_stars, "equatorial", bodies=2, reference="spectral"),
+    "two-spheres": Problem("two-spheres", "two n = 1 polytropes (M/R = 1e-9) 3 radii apart: "
+                           "ln N, -ln A vs the closed-form Newtonian potential",
+                           _two_spheres, "equatorial", bodies=2),
 }
 
 
@@ -275,10 +436,16 @@ def solve_problem(problem: str, solver_name: str, options: dict[str, Any]) -> di
     res = PROBLEMS[problem].run(solver)
     seconds = time.perf_counter() - t0
     errors = {k: v for k, v in res.items() if not k.startswith("_")}
-    extra = {k[1:]: v for k, v in res.items() if k.startswith("_")}
+    probe = {k[len("_probe_"):]: np.asarray(v, dtype=float).tolist() for k, v in res.items()
+             if k.startswith("_probe_")}
+    extra = {k[1:]: v for k, v in res.items()
+             if k.startswith("_") and not k.startswith("_probe_")}
     # the cost charted is the solver's own (set-up of the exact reference excluded)
     extra["problem_seconds"] = seconds
-    return {"errors": errors, "seconds": extra.pop("solve_seconds", seconds), "extra": extra}
+    out = {"errors": errors, "seconds": extra.pop("solve_seconds", seconds), "extra": extra}
+    if probe:
+        out["_probe"] = probe  # raw values for the parent's reference comparison
+    return out
 
 
 def _run_rung(problem, solver, label, options, timeout):
@@ -296,14 +463,76 @@ def compare(problem: str, solvers: list[str], *, ladder: str | None = None,
     """
     from . import registry
 
+    prob = PROBLEMS[problem]
     records = []
     for name in solvers:
-        rungs = _slice_ladder(registry.load("field_solver", name).resolution_ladder(), ladder)
-        for label, opts in rungs:
+        cls = registry.load("field_solver", name)
+        bodies = int(getattr(cls, "max_bodies", 1))
+        if bodies < prob.bodies:
+            if progress:
+                progress(f"{problem}: {name} refused ({prob.bodies} bodies)")
+            records.append(_refusal(name, bodies, prob))
+            continue
+        for label, opts in _slice_ladder(cls.resolution_ladder(), ladder):
             if progress:
                 progress(f"{problem}: {name} {label} ...")
             records.append(_run_rung(problem, name, label, opts, timeout))
+    if prob.reference is not None:
+        _against_reference(problem, records, timeout, progress)
+    for r in records:
+        r.pop("_probe", None)
     return records
+
+
+def _refusal(solver: str, max_bodies: int, prob: Problem) -> dict[str, Any]:
+    """The one record of a solver that does not solve the problem's number of bodies."""
+    return {"solver": solver, "resolution": "-", "options": {}, "errors": {},
+            "seconds": float("nan"), "peak_memory_mb": None,
+            "failed": f"refused: {solver!r} solves at most {max_bodies} "
+                      f"bod{'y' if max_bodies == 1 else 'ies'} (max_bodies), {prob.name!r} "
+                      f"has {prob.bodies}"}
+
+
+#: reference probe values computed in this process's life, per (problem, solver, rung)
+_REFERENCES: dict[tuple[str, str, str], dict[str, Any]] = {}
+
+
+def _against_reference(problem: str, records: list[dict[str, Any]], timeout: float,
+                       progress) -> None:
+    """Errors of every record's probe values against the reference solver's finest rung
+    (taken from ``records`` when it ran there, else run once in its own subprocess):
+    ``<q>_vs_<solver>_<rung>`` = max |q / q_ref - 1|.  The reference rung itself gets none."""
+    from . import registry
+
+    name = PROBLEMS[problem].reference
+    label, opts = list(registry.load("field_solver", name).resolution_ladder().items())[-1]
+    key = (problem, name, label)
+    ref = next((r for r in records if r["solver"] == name and r["resolution"] == label
+                and r.get("_probe")), None)
+    if ref is not None:
+        _REFERENCES[key] = ref
+    elif key in _REFERENCES:
+        ref = _REFERENCES[key]
+    else:
+        if progress:
+            progress(f"{problem}: reference {name} {label} ...")
+        ref = _run_rung(problem, name, label, opts, timeout)
+        if ref.get("_probe"):
+            _REFERENCES[key] = ref
+    if not ref.get("_probe"):
+        for r in records:
+            if r.get("_probe"):
+                r.setdefault("extra", {})["reference_failed"] = \
+                    f"{name} {label}: {ref.get('failed', 'no probe values')}"
+        return
+    for r in records:
+        probe = r.get("_probe")
+        if not probe or (r["solver"] == name and r["resolution"] == label):
+            continue
+        for q, vals in probe.items():
+            a, b = np.asarray(vals), np.asarray(ref["_probe"].get(q, []))
+            if a.shape == b.shape and a.size:
+                r["errors"][f"{q}_vs_{name}_{label}"] = float(np.max(np.abs(a / b - 1)))
 
 
 def _table_rows(records: list[dict[str, Any]]) -> list[list[str]]:
