@@ -39,11 +39,18 @@ from .interfaces import Metric, MetricAtPoints, ParticleState
 from .io.checkpoint import read_checkpoint, write_checkpoint
 from .io.snapshots import snapshot_name, write_snapshot
 from .io.timeseries import TimeSeries
-from .layout import compute_layout, layout_changed, layout_from_tree, layout_to_tree
+from .layout import (
+    compute_layout,
+    layout_changed,
+    layout_from_tree,
+    layout_geometry,
+    layout_row,
+    layout_to_tree,
+)
 from .numerics.threads import blas_threads, numba_threads
 from .options import options_to_dict
 from .quadrupole import omega_estimator_of
-from .records import ParticleQuantities, Symmetry
+from .records import Layout, ParticleQuantities, Symmetry
 from .scene import Scene
 from .stepping import Leapfrog
 from .units import Units
@@ -75,6 +82,23 @@ class StepInfo:
     lorentz_factor: np.ndarray     # synchronised to t
     state: ParticleState | None = None           # the observed particles (u~ synchronised)
     quantities: dict[str, np.ndarray] | None = None  # particle quantities at t
+    layout: Layout | None = None                 # the layout the observed solve ran on
+
+
+def _initial_layout(init, symmetry, options) -> Layout | None:
+    """The binary layout of initial data that label their two stars (``init.bodies``)."""
+    if init.bodies is None:
+        return None
+    from .layout import binary_layout
+
+    st = init.state
+    labels = np.asarray(init.bodies)
+    if labels.shape != (st.n,) or not np.all((labels == 0) | (labels == 1)) \
+            or labels.min() == labels.max():
+        raise SceneError(f"[initial_data] bodies: expected a label 0 or 1 for each of the "
+                         f"{st.n} particles, both present (got shape {labels.shape})")
+    return binary_layout(st.positions, st.masses, st.smoothing_length, None, labels == 1,
+                         symmetry=symmetry, options=options)
 
 
 def _metric_at_to_tree(m: MetricAtPoints) -> dict[str, np.ndarray]:
@@ -205,9 +229,10 @@ class Run:
 
         check_symmetry(init.state, self.symmetry, init.metric)
         st0 = init.state
-        check_layout(self.solver, particle_layout(st0.positions, st0.masses,
-                                                  st0.smoothing_length, symmetry=self.symmetry,
-                                                  ids=st0.ids))
+        initial_layout = _initial_layout(init, self.symmetry, self.scene.layout)
+        check_layout(self.solver, initial_layout or particle_layout(
+            st0.positions, st0.masses, st0.smoothing_length, symmetry=self.symmetry,
+            ids=st0.ids, options=self.scene.layout))
         if self.out_dir.exists() and any(self.out_dir.iterdir()) and not self.overwrite:
             raise SceneError(f"output directory {str(self.out_dir)!r} is not empty "
                              "(use --resume to continue it, --overwrite to replace it, "
@@ -233,7 +258,9 @@ class Run:
         self.step = 0
         self.dt_prev = 0.0
         self.next_output_time = 0.0
-        self.layout = None
+        # the initial data's two stars, if it labels them; the first step's membership
+        # follows from their frame
+        self.layout = initial_layout
 
     # ---------------------------------------------------------------- checkpoint
     def checkpoint_tree(self) -> dict[str, Any]:
@@ -336,7 +363,8 @@ class Run:
     def _layout(self):
         """This step's layout from the particles; a change of the number of bodies is
         reported to the ``cfframe_layout_changed`` hook before the solve on it."""
-        layout = compute_layout(self.hydro, self.symmetry)
+        layout = compute_layout(self.hydro, self.symmetry, self.scene.layout,
+                                previous=self.layout)
         if layout_changed(self.layout, layout):
             self.pm.hook.cfframe_layout_changed(run=self, before=self.layout, after=layout)
         self.layout = layout
@@ -362,6 +390,7 @@ class Run:
         u_sync = state.u_tilde
         gamma_sync = self._synchronised_lorentz_factor(state, m_at)
         row = {"t": self.t, "step": self.step}
+        row.update(layout_row(layout))
         row.update(core_diagnostics(state=state, hydro=self.hydro, eos=self.eos, metric=metric,
                                     metric_at=m_at, u_tilde_sync=u_sync, velocities=vel_sync,
                                     symmetry=self.symmetry,
@@ -376,7 +405,8 @@ class Run:
         quantities["lorentz_factor"] = gamma_sync
         info = StepInfo(step=self.step, t=self.t, dt=0.0, row=row, output=output, final=final,
                         metric=metric, metric_at=m_at, velocities=vel_sync, u_tilde=u_sync,
-                        lorentz_factor=gamma_sync, state=state, quantities=quantities)
+                        lorentz_factor=gamma_sync, state=state, quantities=quantities,
+                        layout=layout)
         for extra in self.pm.hook.cfframe_diagnostics(run=self, step=info):
             if extra:
                 row.update(extra)
@@ -434,7 +464,8 @@ class Run:
         write_snapshot(path, time=info.t, step=info.step, state=info.state,
                        velocities=info.velocities, quantities=info.quantities,
                        metric=info.metric_at, symmetry=self.symmetry,
-                       provenance=self.provenance())
+                       provenance=self.provenance(),
+                       layout=None if info.layout is None else layout_geometry(info.layout))
         self.snapshot_index += 1
         self.last_snapshot_step = info.step
         while self.next_output_time <= info.t * (1 + _EPS) + _EPS:

@@ -4,14 +4,29 @@ Computed from the particles every step and handed to the field solver.  The bodi
 the connected components of the particles' kernel supports (:func:`find_bodies`), so two
 separated stars are two bodies and a solver that declares one body refuses them
 (:func:`cfframe.fields.check_layout`) instead of solving them as one; a single star is
-one body, computed exactly as :func:`single_body` over every particle.  The binary frame
-(Eqs. 25-29), ellipsoid fits (30-38) and overlap weights (58-66) extend
-:func:`compute_layout` when binaries arrive.
+one body, computed exactly as :func:`single_body` over every particle.
+
+A binary (two bodies) carries the paper's geometry (:func:`binary_layout`):
+
+- the binary frame, Eqs. 25-29 (:func:`binary_frame`, :func:`to_frame`): origin midway
+  between the two centres, star 1 on the negative x' axis, star 2 on the positive;
+- membership, Sec. III B: once a run is binary, particle a belongs to star 1 if
+  x'_a < 0 in the *previous* layout's frame and to star 2 otherwise (so the definition
+  is not circular); the first binary layout takes the detector's bodies;
+- per star, from its members: centre of mass, tidal-lag angle Phi_q (Eq. 30,
+  :func:`lag_angle`), and the triaxial ellipsoid through the members above the density
+  cut, enlarged by F_0 to enclose all of them (Eqs. 31-38, :func:`fit_ellipsoid`);
+- the overlap weights of the sources (Eqs. 58-61, :func:`overlap_weight`) with the
+  close-configuration rescaling (Eqs. 65-66, :func:`ellipsoid_measure`);
+- the binary -> single switch (:func:`neck_ratio`): when the density at the neck between
+  the stars reaches ``merge_neck_ratio`` of the smaller peak density, the layout becomes
+  one body, ``merged``, and stays one.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -21,7 +36,9 @@ from .options import option
 from .records import ParticleQuantities, Symmetry
 
 __all__ = ["LayoutOptions", "compute_layout", "particle_layout", "find_bodies", "single_body",
-           "layout_to_tree", "layout_from_tree", "layout_changed"]
+           "binary_layout", "binary_frame", "to_frame", "lag_angle", "fit_ellipsoid",
+           "ellipsoid_measure", "overlap_weight", "binary_weights", "neck_ratio",
+           "layout_row", "layout_geometry", "layout_to_tree", "layout_from_tree", "layout_changed"]
 
 
 @dataclass(frozen=True)
@@ -39,6 +56,14 @@ class LayoutOptions:
     max_cells_per_axis: int = option(7, "a support wider than this many cells is clipped to "
                                      "it in the body detector (a few huge-h particles cannot "
                                      "link distant bodies or cost time)", min=1)
+    merge_neck_ratio: float = option(0.5, "a binary becomes one body when the density at "
+                                     "the neck between the stars reaches this fraction of "
+                                     "the smaller of their peak densities (above 1: never)",
+                                     min=0.0, min_inclusive=False)
+    neck_width: float = option(1.0, "half-width of the slab |x'| < w about the plane between "
+                               "the stars whose densest particle measures the neck, in "
+                               "units of the binary's median smoothing length",
+                               min=0.0, min_inclusive=False)
 
 
 def single_body(positions, masses, smoothing_length, rho_star=None, *, symmetry="none",
@@ -209,21 +234,241 @@ def find_bodies(positions, masses, smoothing_length, symmetry="none", *, ids=Non
     return groups
 
 
-def particle_layout(positions, masses, smoothing_length, rho_star=None, *, symmetry="none",
-                    ids=None, options: LayoutOptions | None = None) -> Layout:
-    """The layout of a set of particles (storage order): one :class:`Body` per body of
-    :func:`find_bodies`.  One body is :func:`single_body` of every particle, with no
-    weights; several bodies each carry their particles' weights (1 on the body, 0 off)."""
-    groups = find_bodies(positions, masses, smoothing_length, symmetry, ids=ids,
-                         options=options)
-    if len(groups) == 1:
-        body = single_body(positions, masses, smoothing_length, rho_star,
-                           symmetry=symmetry, options=options)
-        return Layout(bodies=(body,), symmetry=symmetry)
+# -- the binary: frame, membership, ellipsoids, overlap weights (Eqs. 25-38, 58-66) -------
+
+def binary_frame(center_1, center_2) -> tuple[float, np.ndarray]:
+    """The binary frame (Eqs. 25-26): rotation angle phi' of the line from star 1 to star
+    2 in the x-y plane, and the origin midway between the centres."""
+    c1, c2 = np.asarray(center_1, dtype=float), np.asarray(center_2, dtype=float)
+    return float(np.arctan2(c2[1] - c1[1], c2[0] - c1[0])), 0.5 * (c1 + c2)
+
+
+def to_frame(points, angle: float, center) -> np.ndarray:
+    """Coordinates in the binary frame (Eqs. 27-28; z' = z - z_centre): star 1 at
+    (-R/2, 0, 0), star 2 at (+R/2, 0, 0) when both lie in one z plane (Eq. 29)."""
+    p = np.asarray(points, dtype=float).reshape(-1, 3) - np.asarray(center, dtype=float)
+    c, s = np.cos(angle), np.sin(angle)
+    out = np.empty_like(p)
+    out[:, 0] = p[:, 0] * c + p[:, 1] * s
+    out[:, 1] = p[:, 1] * c - p[:, 0] * s
+    out[:, 2] = p[:, 2]
+    return out
+
+
+def lag_angle(relative, masses) -> float:
+    """Tidal-lag angle Phi_q (Eq. 30) of a star's particles at ``relative`` (n, 3) to its
+    centre in the binary frame: the direction of the largest in-plane second moment,
+    Phi = atan2(2 I_xy, I_xx - I_yy) / 2 in (-pi/2, pi/2] (the branch of the major axis).
+    Under a mirror the stored half has the whole star's I_xx, I_yy, I_xy up to a factor."""
+    r = np.asarray(relative, dtype=float).reshape(-1, 3)
+    m = np.asarray(masses, dtype=float).ravel()
+    ixx, iyy = (m * r[:, 0] ** 2).sum(), (m * r[:, 1] ** 2).sum()
+    ixy = (m * r[:, 0] * r[:, 1]).sum()
+    return 0.5 * float(np.arctan2(2.0 * ixy, ixx - iyy))
+
+
+def _rotate_in_plane(relative, angle):
+    """(X, Y, Z) of Eqs. 59-60: ``relative`` rotated into the ellipsoid's own axes."""
+    c, s = np.cos(angle), np.sin(angle)
+    X = relative[:, 0] * c + relative[:, 1] * s
+    Y = -relative[:, 0] * s + relative[:, 1] * c
+    return X, Y, relative[:, 2]
+
+
+def fit_ellipsoid(relative, angle: float, floor: float = 0.0) -> tuple[np.ndarray, float]:
+    """Semi-axes (a, b, c) of the star's triaxial ellipsoid and its factor F_0 (Eqs. 35-38).
+
+    ``relative`` are the positions, relative to the star's centre in the binary frame, of
+    the particles above the density cut; ``angle`` the lag angle Phi_q.  a_0, b_0, c_0 are
+    their largest extents along the ellipsoid's axes (Eqs. 35-37, the surface of these
+    particles taken through the particles themselves), and F_0 >= 1 the smallest factor
+    that puts every one of them inside the ellipsoid (Eq. 38); (a, b, c) = F_0 (a_0, b_0,
+    c_0).  An extent below ``floor`` (a star one particle thick along an axis) is raised to
+    it, so the ellipsoid is never degenerate."""
+    r = np.asarray(relative, dtype=float).reshape(-1, 3)
+    X, Y, Z = _rotate_in_plane(r, angle)
+    ext = np.array([np.abs(X).max(), np.abs(Y).max(), np.abs(Z).max()]) if len(r) \
+        else np.zeros(3)
+    ext = np.maximum(ext, floor)
+    if not np.all(ext > 0):
+        raise ValueError("fit_ellipsoid: a star without extent (give a positive floor)")
+    F0 = float(np.sqrt((X / ext[0]) ** 2 + (Y / ext[1]) ** 2 + (Z / ext[2]) ** 2).max()) \
+        if len(r) else 1.0
+    F0 = max(F0, 1.0)
+    return F0 * ext, F0
+
+
+def _star_side(layout: Layout, q: int) -> tuple[np.ndarray, float]:
+    """Star q's centre in the binary frame and the sign of the direction to its companion."""
+    c = to_frame(layout.bodies[q].center, layout.frame_angle, layout.frame_center)[0]
+    return c, (1.0 if q == 0 else -1.0)
+
+
+def ellipsoid_measure(points, layout: Layout, q: int) -> np.ndarray:
+    """f_q of Eq. 58 at ``points`` (m, 3): (X/a)^2 + (Y/b)^2 + (Z/c)^2 in the axes of star
+    q's ellipsoid (Eqs. 59-60): 0 at its centre, 1 on its surface.
+
+    Close configurations (Eqs. 65-66): when the ellipsoid reaches farther than 3R/4 from
+    its centre towards the companion (R the separation), i.e. more than R/4 across the
+    plane x' = 0, its part across that plane is compressed linearly to end at 3R/4: a
+    point at distance xi > R/2 from the centre towards the companion is measured at
+    kappa(xi) = R/2 + (xi - R/2) (x_max - R/2) / (R/4), x_max = sqrt(a^2 cos^2 Phi +
+    b^2 sin^2 Phi) the ellipsoid's extent along x'.  f_q is continuous across x' = 0 and
+    its x' derivative jumps there by the factor (x_max - R/2) / (R/4)."""
+    body = layout.bodies[q]
+    a, b, c = np.asarray(body.axes, dtype=float)
+    cq, sigma = _star_side(layout, q)
+    rel = to_frame(points, layout.frame_angle, layout.frame_center) - cq
+    R = layout.separation
+    x_max = float(np.hypot(a * np.cos(body.angle), b * np.sin(body.angle)))
+    if x_max > 0.75 * R:
+        xi = sigma * rel[:, 0]
+        half = 0.5 * R
+        rel[:, 0] = sigma * np.where(xi > half, half + (xi - half) * (x_max - half) / (0.25 * R),
+                                     xi)
+    X, Y, Z = _rotate_in_plane(rel, body.angle)
+    return (X / a) ** 2 + (Y / b) ** 2 + (Z / c) ** 2
+
+
+def overlap_weight(f1, f2) -> np.ndarray:
+    """Star 1's share of the sources at points with ellipsoid measures f1, f2 (star 2's
+    share is one minus it), with e_q = f_q - 1 (< 0 inside ellipsoid q):
+
+    - inside ellipsoid 1 only: 1; inside ellipsoid 2 only: 0;
+    - inside both (the overlap region), Eq. 61: (-e_1)^3 / ((-e_1)^3 + (-e_2)^3), which is
+      0 on star 1's surface and 1 on star 2's;
+    - outside both, where Eq. 61 as printed is singular: e_2^3 / (e_1^3 + e_2^3), which is
+      1 on star 1's surface and 0 on star 2's (the closer surface, relatively, wins;
+      1/2 on the plane of an equal-mass pair).
+
+    So the weight lies in [0, 1] and is continuous with continuous first and second
+    derivatives across each surface, everywhere except on the curve where the two
+    surfaces cross (it exists only once the ellipsoids overlap): there any weight that is
+    1 inside ellipsoid 1 only and 0 inside ellipsoid 2 only must jump, since that curve
+    bounds both regions; a point on it gets 1/2."""
+    e1 = np.asarray(f1, dtype=float) - 1.0
+    e2 = np.asarray(f2, dtype=float) - 1.0
+    in1, in2 = e1 < 0, e2 < 0
+    with np.errstate(invalid="ignore", divide="ignore"):
+        lens = e1**3 / (e1**3 + e2**3)
+        out = e2**3 / (e1**3 + e2**3)
+    w = np.where(in1 & in2, lens, np.where(in1, 1.0, np.where(in2, 0.0, out)))
+    return np.where(np.isfinite(w), w, 0.5)
+
+
+def binary_weights(points, layout: Layout) -> tuple[np.ndarray, np.ndarray]:
+    """The two stars' shares (w_1, w_2 = 1 - w_1) at ``points`` (Eqs. 58-61, 65-66)."""
+    w1 = overlap_weight(ellipsoid_measure(points, layout, 0),
+                        ellipsoid_measure(points, layout, 1))
+    return w1, 1.0 - w1
+
+
+def neck_ratio(frame_x, rho_star, member_2, width: float) -> float:
+    """The switch criterion: the largest rho_* of the particles in the slab |x'| < width
+    about the plane between the stars, over the smaller of the two stars' largest rho_*
+    (0 when no particle is in the slab; NaN without densities)."""
+    if rho_star is None:
+        return float("nan")
+    rho = np.asarray(rho_star, dtype=float).ravel()
+    slab = np.abs(np.asarray(frame_x, dtype=float)) < width
+    peak = min(float(rho[~member_2].max()), float(rho[member_2].max()))
+    if not slab.any() or peak <= 0:
+        return 0.0
+    return float(rho[slab].max()) / peak
+
+
+def binary_layout(positions, masses, smoothing_length, rho_star, member_2, *,
+                  symmetry="none", options: LayoutOptions | None = None) -> Layout:
+    """The layout of two stars whose members are given (``member_2`` True for star 2):
+    centres and radii of each star's members (:func:`single_body`), the frame through the
+    centres, lag angles, fitted ellipsoids, the overlap weights of every particle and the
+    neck ratio (module docstring)."""
+    options = options or LayoutOptions()
     x = np.asarray(positions, dtype=float).reshape(-1, 3)
     m = np.asarray(masses, dtype=float).ravel()
     h = np.asarray(smoothing_length, dtype=float).ravel()
     rho = None if rho_star is None else np.asarray(rho_star, dtype=float).ravel()
+    member_2 = np.asarray(member_2, dtype=bool)
+    groups = [np.flatnonzero(~member_2), np.flatnonzero(member_2)]
+    singles = [single_body(x[g], m[g], h[g], None if rho is None else rho[g],
+                           symmetry=symmetry, options=options) for g in groups]
+    angle, center = binary_frame(singles[0].center, singles[1].center)
+    xp = to_frame(x, angle, center)
+    floor = 2.0 * float(np.median(h))
+    shapes = []
+    for g, b in zip(groups, singles):
+        rel = xp[g] - to_frame(b.center, angle, center)[0]
+        phi = lag_angle(rel, m[g])
+        if rho is None:
+            keep = np.ones(len(g), dtype=bool)
+        else:
+            keep = rho[g] >= options.density_cut * rho[g].max()
+        axes, _ = fit_ellipsoid(rel[keep], phi, floor)
+        shapes.append((axes, phi))
+    bodies = tuple(Body(center=b.center, surface_radius=b.surface_radius,
+                        support_radius=b.support_radius, axes=axes, angle=phi)
+                   for b, (axes, phi) in zip(singles, shapes))
+    layout = Layout(bodies=bodies, symmetry=symmetry, frame_angle=angle, frame_center=center)
+    w1, w2 = binary_weights(x, layout)
+    bodies = tuple(Body(center=b.center, surface_radius=b.surface_radius,
+                        support_radius=b.support_radius, axes=b.axes, angle=b.angle,
+                        weights=w) for b, w in zip(bodies, (w1, w2)))
+    neck = neck_ratio(xp[:, 0], rho, member_2, options.neck_width * float(np.median(h)))
+    return Layout(bodies=bodies, symmetry=symmetry, frame_angle=angle, frame_center=center,
+                  neck_ratio=neck)
+
+
+def _merged(positions, masses, smoothing_length, rho_star, symmetry, options) -> Layout:
+    body = single_body(positions, masses, smoothing_length, rho_star, symmetry=symmetry,
+                       options=options)
+    return Layout(bodies=(body,), symmetry=symmetry, merged=True)
+
+
+def particle_layout(positions, masses, smoothing_length, rho_star=None, *, symmetry="none",
+                    ids=None, options: LayoutOptions | None = None,
+                    previous: Layout | None = None) -> Layout:
+    """The layout of a set of particles (storage order).
+
+    Without a previous binary layout: one :class:`Body` per body of :func:`find_bodies`;
+    one body is :func:`single_body` of every particle, with no weights; two bodies are a
+    :func:`binary_layout` of the detector's two groups (body 0, the one with the smallest
+    particle id, is star 1); more bodies each carry their particles' weights (1 on the
+    body, 0 off) for a solver to refuse.  After a binary (``previous``): the members are
+    the two sides of the plane x' = 0 of the previous frame, whatever the kernel supports
+    do (stars in contact stay two), until the neck ratio reaches
+    ``options.merge_neck_ratio``; then, and for ever after, one ``merged`` body."""
+    options = options or LayoutOptions()
+    x = np.asarray(positions, dtype=float).reshape(-1, 3)
+    m = np.asarray(masses, dtype=float).ravel()
+    h = np.asarray(smoothing_length, dtype=float).ravel()
+    rho = None if rho_star is None else np.asarray(rho_star, dtype=float).ravel()
+    if previous is not None and previous.merged:
+        return _merged(x, m, h, rho, symmetry, options)
+    member_2 = None
+    if previous is not None and len(previous.bodies) == 2:
+        member_2 = to_frame(x, previous.frame_angle, previous.frame_center)[:, 0] > 0
+        light = options.min_body_mass * m.sum()
+        if m[member_2].sum() < light or m[~member_2].sum() < light:
+            member_2 = None  # one side is (almost) empty: detect afresh
+    if member_2 is None:
+        groups = find_bodies(x, m, h, symmetry, ids=ids, options=options)
+        if len(groups) == 1:
+            if previous is not None and len(previous.bodies) == 2:
+                return _merged(x, m, h, rho, symmetry, options)
+            body = single_body(x, m, h, rho, symmetry=symmetry, options=options)
+            return Layout(bodies=(body,), symmetry=symmetry)
+        if len(groups) > 2:
+            return _separate_bodies(x, m, h, rho, groups, symmetry, options)
+        member_2 = np.zeros(len(x), dtype=bool)
+        member_2[groups[1]] = True
+    layout = binary_layout(x, m, h, rho, member_2, symmetry=symmetry, options=options)
+    if layout.neck_ratio >= options.merge_neck_ratio:
+        return _merged(x, m, h, rho, symmetry, options)
+    return layout
+
+
+def _separate_bodies(x, m, h, rho, groups, symmetry, options) -> Layout:
+    """More than two bodies: each with its particles' weights (no solver takes them)."""
     bodies = []
     for g in groups:
         b = single_body(x[g], m[g], h[g], None if rho is None else rho[g],
@@ -235,12 +480,33 @@ def particle_layout(positions, masses, smoothing_length, rho_star=None, *, symme
     return Layout(bodies=tuple(bodies), symmetry=symmetry)
 
 
-def compute_layout(hydro, symmetry: str = "none", options: LayoutOptions | None = None) -> Layout:
-    """The layout of the hydro scheme's current particles (storage order throughout)."""
+def compute_layout(hydro, symmetry: str = "none", options: LayoutOptions | None = None,
+                   previous: Layout | None = None) -> Layout:
+    """The layout of the hydro scheme's current particles (storage order throughout);
+    ``previous`` is the last layout of the run (binary membership and the switch)."""
     state = hydro.state()
     rho_star = ParticleQuantities.of(hydro.particle_quantities()).rho_star
     return particle_layout(state.positions, state.masses, state.smoothing_length, rho_star,
-                           symmetry=symmetry, ids=state.ids, options=options)
+                           symmetry=symmetry, ids=state.ids, options=options,
+                           previous=previous)
+
+
+def layout_row(layout: Layout) -> dict[str, Any]:
+    """The layout as time-series columns: ``layout_bodies``, ``layout_merged``,
+    ``layout_separation`` (Eq. 29), ``layout_frame_angle`` (Eq. 25), ``layout_neck_ratio``,
+    and per star (NaN for a missing second body) ``layout_centers`` (2, 3),
+    ``layout_axes`` (2, 3) and ``layout_lag_angles`` (2,) (Eq. 30)."""
+    centers = np.full((2, 3), np.nan)
+    axes = np.full((2, 3), np.nan)
+    lags = np.full(2, np.nan)
+    for q, b in enumerate(layout.bodies[:2]):
+        centers[q] = b.center
+        axes[q] = b.axes if b.axes is not None else b.surface_radius
+        lags[q] = b.angle
+    return {"layout_bodies": len(layout.bodies), "layout_merged": int(layout.merged),
+            "layout_separation": layout.separation, "layout_frame_angle": layout.frame_angle,
+            "layout_neck_ratio": layout.neck_ratio, "layout_centers": centers,
+            "layout_axes": axes, "layout_lag_angles": lags}
 
 
 def layout_to_tree(layout: Layout) -> dict:
@@ -256,7 +522,17 @@ def layout_to_tree(layout: Layout) -> dict:
         bodies[str(i)] = d
     return {"bodies": bodies, "symmetry": layout.symmetry,
             "frame_angle": layout.frame_angle,
-            "frame_center": np.asarray(layout.frame_center, dtype=float)}
+            "frame_center": np.asarray(layout.frame_center, dtype=float),
+            "merged": int(layout.merged), "neck_ratio": float(layout.neck_ratio)}
+
+
+def layout_geometry(layout: Layout) -> dict:
+    """:func:`layout_to_tree` without the per-particle weights (snapshots store this: the
+    weights follow from the positions, :func:`binary_weights`)."""
+    tree = layout_to_tree(layout)
+    for body in tree["bodies"].values():
+        body.pop("weights", None)
+    return tree
 
 
 def layout_from_tree(tree: dict) -> Layout:
@@ -274,7 +550,9 @@ def layout_from_tree(tree: dict) -> Layout:
     sym = tree["symmetry"]
     sym = sym.decode() if isinstance(sym, bytes) else str(sym)
     return Layout(bodies=tuple(bodies), symmetry=sym, frame_angle=float(tree["frame_angle"]),
-                  frame_center=np.asarray(tree["frame_center"], dtype=float))
+                  frame_center=np.asarray(tree["frame_center"], dtype=float),
+                  merged=bool(tree.get("merged", 0)),
+                  neck_ratio=float(tree.get("neck_ratio", np.nan)))
 
 
 def layout_changed(before: Layout | None, after: Layout) -> bool:

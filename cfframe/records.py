@@ -270,19 +270,37 @@ class Layout:
         (z -> -z) or SPHERICAL (l = 0 only)
     frame_angle : rotation angle phi' of the binary frame (Eq. 25), 0 for one body
     frame_center : (3,) origin of the rotated frame (Eq. 26)
+    merged : True for the one body a binary became (the binary -> single switch); a
+        merged layout stays one body
+    neck_ratio : the density at the neck between the two stars over the smaller of their
+        peak densities (the switch criterion, :func:`cfframe.layout.neck_ratio`); NaN for
+        a layout that is not a binary
     """
 
     bodies: tuple[Body, ...]
     symmetry: Symmetry = Symmetry.NONE
     frame_angle: float = 0.0
     frame_center: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    merged: bool = False
+    neck_ratio: float = float("nan")
 
     def __post_init__(self):
         object.__setattr__(self, "symmetry", Symmetry.of(self.symmetry))
 
     @property
     def kind(self) -> str:
-        return "single" if len(self.bodies) == 1 else "binary"
+        """'single', 'binary', or 'merged' (the one body a binary became)."""
+        if len(self.bodies) > 1:
+            return "binary"
+        return "merged" if self.merged else "single"
+
+    @property
+    def separation(self) -> float:
+        """Distance R of the two centres in the orbital plane (Eq. 29); NaN for one body."""
+        if len(self.bodies) != 2:
+            return float("nan")
+        d = np.asarray(self.bodies[1].center) - np.asarray(self.bodies[0].center)
+        return float(np.hypot(d[0], d[1]))
 
 
 @dataclass(frozen=True)

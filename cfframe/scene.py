@@ -32,6 +32,9 @@ control::
     t_end = 120.0
     symmetry = "spherical"
 
+    [layout]                    # optional: the layout's density cut, binary -> single
+    merge_neck_ratio = 0.5
+
     [presets.quick.initial_data]   # presets override any key
     particles = 4000
 
@@ -52,6 +55,7 @@ from typing import Any
 
 from . import registry
 from .errors import OptionError, SceneError
+from .layout import LayoutOptions
 from .options import build_options, option, options_to_dict
 
 __all__ = ["Scene", "ComponentSpec", "RunOptions", "load_scene", "builtin_scenes",
@@ -64,7 +68,8 @@ COMPONENT_SECTIONS: dict[str, str] = {
     "field_solver": "field_solver",
     "backreaction": "backreaction",
 }
-SECTIONS = ("scene", *COMPONENT_SECTIONS, "initial_data", "run", "analysis", "presets")
+SECTIONS = ("scene", *COMPONENT_SECTIONS, "initial_data", "run", "layout", "analysis",
+            "presets")
 PRESETS = ("quick", "paper")
 DEFAULT_COMPONENTS = {"backreaction": "none"}
 
@@ -150,6 +155,7 @@ class Scene:
     text: str                   # the scene file's TOML text, as read
     resolved: dict              # the merged table (preset and overrides applied)
     overrides: tuple[str, ...] = ()
+    layout: LayoutOptions = dataclasses.field(default_factory=LayoutOptions)
 
     @property
     def name(self) -> str:
@@ -261,12 +267,14 @@ def _build(text: str, *, source: str, preset: str | None, overrides: tuple[str, 
     if "run" not in data:
         raise SceneError("missing section [run] (needs at least t_end)")
     run = build_options(RunOptions, data["run"], where="run")
+    layout = build_options(LayoutOptions, data.get("layout", {}), where="layout")
     analysis = _analysis(data.get("analysis"))
     if not info.name:
         stem = source.split(":", 1)[1] if source.startswith("builtin:") else Path(source).stem
         info = dataclasses.replace(info, name=stem)
     return Scene(info=info, initial_data=initial, run=run, analysis=analysis, preset=preset,
-                 source=source, text=text, resolved=resolved, overrides=overrides, **comps)
+                 source=source, text=text, resolved=resolved, overrides=overrides,
+                 layout=layout, **comps)
 
 
 def _component(section: str, kind: str, table: dict | None) -> ComponentSpec:

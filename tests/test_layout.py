@@ -66,7 +66,7 @@ def test_layout_change_fires_the_hook_and_the_layout_is_checkpointed(standin, tm
     real = evolve.compute_layout
     state = {"calls": 0}
 
-    def two_then_one(hydro, symmetry="none", options=None):
+    def two_then_one(hydro, symmetry="none", options=None, previous=None):
         lay = real(hydro, symmetry, options)
         state["calls"] += 1
         if state["calls"] <= 20:  # ten steps of two bodies (two layouts per step)

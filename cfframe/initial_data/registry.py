@@ -30,6 +30,8 @@ from collections.abc import Callable
 from dataclasses import dataclass, field, is_dataclass
 from typing import TYPE_CHECKING, Any
 
+import numpy as np
+
 from ..interfaces import EquationOfState, MetricAtPoints, ParticleState
 
 if TYPE_CHECKING:
@@ -53,12 +55,16 @@ class InitialData:
     metric : optional callable ``points (m,3) -> MetricAtPoints`` giving the initial data's
         metric (exact where known); used for the particle pressure before the first solve
     info : numbers describing the initial data (written into run attributes and printed)
+    bodies : optional (n,) body label of every particle, 0 or 1, for a binary: the run's
+        first layout takes these two stars whatever the kernel supports do (stars whose
+        supports touch are still two), and membership follows from there (cfframe.layout)
     """
 
     state: ParticleState
     eos: EquationOfState | None = None
     metric: Callable[[Any], MetricAtPoints] | None = None
     info: dict[str, Any] = field(default_factory=dict)
+    bodies: np.ndarray | None = None
 
 
 @dataclass(frozen=True)

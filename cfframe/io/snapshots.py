@@ -25,6 +25,11 @@ Shift                  (n, 3)     N^i (paper sign, Eq. 2)
 
 Under equatorial symmetry only the z >= 0 particles are stored (``/Header`` attribute
 ``Symmetry``); each stands for itself and its mirror image, each with half its mass.
+
+A run's snapshots also hold ``/Layout``: the bodies (centre, surface and support radius,
+ellipsoid axes, lag angle), the binary frame, ``merged`` and the neck ratio of the step's
+field solve (read it with :func:`cfframe.layout.layout_from_tree`; the per-particle
+weights follow from the positions with :func:`cfframe.layout.binary_weights`).
 """
 
 from __future__ import annotations
@@ -38,6 +43,7 @@ import numpy as np
 
 from ..interfaces import MetricAtPoints, ParticleState
 from .atomic import atomic_h5
+from .checkpoint import read_tree, write_tree
 from .provenance import read_provenance, write_provenance
 
 __all__ = ["write_snapshot", "read_snapshot", "Snapshot", "snapshot_name"]
@@ -51,8 +57,13 @@ def write_snapshot(path, *, time: float, step: int, state: ParticleState,
                    velocities: np.ndarray | None = None,
                    quantities: dict[str, np.ndarray] | None = None,
                    metric: MetricAtPoints | None = None, symmetry: str = "none",
-                   provenance: dict[str, Any] | None = None) -> Path:
-    """Write one snapshot atomically; every per-particle array is in ``state``'s order."""
+                   provenance: dict[str, Any] | None = None,
+                   layout: dict[str, Any] | None = None) -> Path:
+    """Write one snapshot atomically; every per-particle array is in ``state``'s order.
+
+    ``layout`` (a tree of arrays and scalars, :func:`cfframe.layout.layout_geometry`) is
+    stored in the group ``/Layout``: the bodies, frame and neck ratio the step's field
+    solve ran on."""
     quantities = quantities or {}
     order = np.argsort(state.ids, kind="stable")
     n = state.n
@@ -101,6 +112,8 @@ def write_snapshot(path, *, time: float, step: int, state: ParticleState,
             put(g, "Lapse", metric.lapse, "N")
             put(g, "ConformalFactor", metric.conformal_factor, "A")
             put(g, "Shift", metric.shift, "N^i (paper sign)")
+        if layout is not None:
+            write_tree(f.create_group("Layout"), layout)
         write_provenance(f, provenance or {})
     return Path(path)
 
@@ -113,6 +126,7 @@ class Snapshot:
     data: dict[str, np.ndarray] = field(default_factory=dict)
     header: dict[str, Any] = field(default_factory=dict)
     provenance: dict[str, Any] = field(default_factory=dict)
+    layout: dict[str, Any] | None = None  # the /Layout tree (layout_from_tree reads it)
 
     def __getitem__(self, name: str) -> np.ndarray:
         return self.data[name]
@@ -125,10 +139,11 @@ def read_snapshot(path) -> Snapshot:
         g = f["PartType0"]
         data = {k: g[k][()] for k in g}
         prov = read_provenance(f) if "Provenance" in f else {}
+        layout = read_tree(f["Layout"]) if "Layout" in f else None
     n = len(data["ParticleIDs"])
     state = ParticleState(ids=data["ParticleIDs"], positions=data["Coordinates"],
                           u_tilde=data.get("SpecificMomentum", np.zeros((n, 3))),
                           masses=data["Masses"], smoothing_length=data["SmoothingLength"],
                           entropy=data.get("Entropy", np.zeros(n)))
     return Snapshot(time=float(header["Time"]), step=int(header.get("Step", 0)), state=state,
-                    data=data, header=header, provenance=prov)
+                    data=data, header=header, provenance=prov, layout=layout)

@@ -3,7 +3,9 @@
 Core quantities (every step): ``t``, ``dt``, ``step``, ``baryon_mass``, ``adm_mass_sph``
 (Eq. 42), ``adm_mass_surface`` (Eq. 41), ``angular_momentum_sph`` (3,) (Eq. 44),
 ``angular_momentum_surface`` (3,) (Eq. 43), ``rho_star_max``, ``lapse_min``,
-``conformal_factor_max``, ``field_iterations``, ``field_residual``, ``wall_time``.
+``conformal_factor_max``, ``field_iterations``, ``field_residual``, ``wall_time``, and the
+layout (:func:`cfframe.layout.layout_row`: ``layout_bodies``, ``layout_separation``,
+``layout_centers`` (2, 3), ``layout_axes``, ``layout_lag_angles``, ...).
 Plugins and hooks add more (``quadrupole``, ``omega``, ...).  Quantities a method cannot
 compute are recorded as NaN.
 """
