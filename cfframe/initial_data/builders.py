@@ -84,9 +84,9 @@ class TOVOptions:
                 raise OptionError(f"{key} = {value!r}: expected three finite numbers")
 
 
-@initial_data_builder(Options=TOVOptions)
-def build_tov(options: TOVOptions, components: SceneComponents) -> InitialData:
-    """An Oppenheimer-Volkoff star on an HCP lattice (paper Secs. III A, IV A)."""
+def _tov_on_lattice(options, components: SceneComponents, kind: str):
+    """The OV star of ``options`` (adm_mass and radius, or central_density) and its HCP
+    lattice about the origin (``options.particles`` stored particles)."""
     from . import tov
     from .lattice import build_lattice
 
@@ -96,8 +96,7 @@ def build_tov(options: TOVOptions, components: SceneComponents) -> InitialData:
         else:
             star = tov.solve(components.eos, adm_mass=options.adm_mass, radius=options.radius)
     except ValueError as exc:
-        raise SceneError(f"[initial_data] tov: {exc}") from None
-    seos = star.eos
+        raise SceneError(f"[initial_data] {kind}: {exc}") from None
 
     def target(x):
         return star.profile(np.linalg.norm(x, axis=1))["rho_star"]
@@ -105,7 +104,23 @@ def build_tov(options: TOVOptions, components: SceneComponents) -> InitialData:
     lat = build_lattice(target, radius=star.radius, n_particles=options.particles,
                         hydro=components.hydro, symmetry=components.symmetry,
                         n_neighbours=options.neighbours,
-                        entropy=seos.reference_entropy, tolerance=options.tolerance)
+                        entropy=star.eos.reference_entropy, tolerance=options.tolerance)
+    return star, lat
+
+
+def _star_info(star) -> dict:
+    return {"adm_mass": star.adm_mass, "baryon_mass": star.baryon_mass,
+            "radius": star.radius, "areal_radius": star.areal_radius,
+            "central_density": star.central_density,
+            "central_rho_star": float(star.profile(np.zeros(1))["rho_star"][0]),
+            "k": star.eos.reference_entropy}
+
+
+@initial_data_builder(Options=TOVOptions)
+def build_tov(options: TOVOptions, components: SceneComponents) -> InitialData:
+    """An Oppenheimer-Volkoff star on an HCP lattice (paper Secs. III A, IV A)."""
+    star, lat = _tov_on_lattice(options, components, "tov")
+    seos = star.eos
     state = lat.state
     metric = spherical_metric(star.profile)
     if options.stretch != 1.0:
@@ -121,14 +136,64 @@ def build_tov(options: TOVOptions, components: SceneComponents) -> InitialData:
         state.u_tilde = state.u_tilde + np.asarray(options.velocity, dtype=float) + spin
         state.positions = state.positions + center
         metric = None
-    info = {"adm_mass": star.adm_mass, "baryon_mass": star.baryon_mass,
-            "radius": star.radius, "areal_radius": star.areal_radius,
-            "central_density": star.central_density,
-            "central_rho_star": float(star.profile(np.zeros(1))["rho_star"][0]),
-            "k": seos.reference_entropy, "stretch": options.stretch,
+    info = {**_star_info(star), "stretch": options.stretch,
             "center": list(options.center), "velocity": list(options.velocity),
             "rotation": options.rotation, **lat.info()}
     return InitialData(state=state, eos=seos, metric=metric, info=info)
+
+
+@dataclass(frozen=True)
+class TOVPairOptions:
+    adm_mass: float = option(1.0, "ADM mass M0 of each star in isolation (with radius: fits "
+                             "the central density and rescales k)", min=0.0,
+                             min_inclusive=False)
+    radius: float = option(6.874, "conformal (isotropic) surface radius r_s of each star in "
+                           "isolation", min=0.0, min_inclusive=False)
+    central_density: float = option(0.0, "central rest-mass density instead of adm_mass and "
+                                    "radius (0: use adm_mass and radius)", min=0.0)
+    particles: int = option(2000, "stored SPH particles per star (the z >= 0 half under "
+                            "symmetry)", min=10)
+    neighbours: float = option(50.0, "target neighbour number N_N", min=8.0)
+    tolerance: float = option(0.0025, "mass iteration of the lattice: max |rho_SPH - rho_*| "
+                              "/ rho_*c", min=0.0, min_inclusive=False, max=0.5)
+    separation: float = option(24.0, "distance between the two centres, on the x axis "
+                               "about the origin", min=0.0, min_inclusive=False)
+    orbital_rotation: float = option(0.0, "add u~ = orbital_rotation z x x about the origin "
+                                     "to every particle (a rigidly corotating pair; not an "
+                                     "equilibrium)")
+
+
+@initial_data_builder(Options=TOVPairOptions)
+def build_tov_pair(options: TOVPairOptions, components: SceneComponents) -> InitialData:
+    """Two identical OV stars, each the isolated star's lattice, centred at x = -+d/2.
+
+    A superposition, not a binary equilibrium (the quasi-equilibrium data of paper Sec.
+    III A are a separate builder): the run solves the initial metric of the pair, and the
+    stars fall towards each other (or, with ``orbital_rotation``, move on a roughly
+    circular path).  Star 1 (x < 0) has ids 0..n-1, star 2 n..2n-1."""
+    from ..interfaces import ParticleState
+
+    star, lat = _tov_on_lattice(options, components, "tov_pair")
+    one = lat.state
+    if options.separation <= 2.0 * star.radius:
+        raise SceneError(f"[initial_data] tov_pair: separation = {options.separation!r} must "
+                         f"exceed twice the stellar radius {2.0 * star.radius:.6g} (the "
+                         f"lattices would overlap)")
+    n = one.n
+    half = np.array([0.5 * options.separation, 0.0, 0.0])
+    x = np.concatenate([one.positions - half, one.positions + half])
+    u = np.concatenate([one.u_tilde, one.u_tilde])
+    if options.orbital_rotation:
+        u = u + options.orbital_rotation * np.stack([-x[:, 1], x[:, 0], np.zeros(2 * n)], 1)
+    state = ParticleState(np.concatenate([one.ids, one.ids + n]), x, u,
+                          np.concatenate([one.masses, one.masses]),
+                          np.concatenate([one.smoothing_length, one.smoothing_length]),
+                          np.concatenate([one.entropy, one.entropy]))
+    info = {**_star_info(star), "separation": options.separation,
+            "orbital_rotation": options.orbital_rotation,
+            "particles_per_star": n, **lat.info()}
+    return InitialData(state=state, eos=star.eos, metric=None, info=info,
+                       bodies=np.repeat([0, 1], n))
 
 
 @dataclass(frozen=True)
