@@ -43,6 +43,10 @@ class SpectralDiscretization(Discretization):
     n_r, n_theta, n_phi : points per domain (radial, latitudinal, longitudinal)
     shell_factors : outer radii of the shells in units of the nucleus radius, increasing
     symmetry : "none", "equatorial" or "spherical"
+    nucleus_shape : "sphere" (default) or "ellipsoid": the nucleus boundary on the
+        ellipsoid of semi-axes ``axes`` (absolute; inside the first shell's outer sphere)
+        whose a axis is at ``angle`` from x in the x-y plane (:mod:`.mapped`); nodes,
+        weights, Poisson solves, gradients and evaluation follow the mapping
     """
 
     has_far_field_dipole = True
@@ -50,7 +54,8 @@ class SpectralDiscretization(Discretization):
     far_radius = np.inf
 
     def __init__(self, center, nucleus_radius: float, *, n_r: int = 17, n_theta: int = 13,
-                 n_phi: int = 12, shell_factors=(2.0,), symmetry: str = "none"):
+                 n_phi: int = 12, shell_factors=(2.0,), symmetry: str = "none",
+                 nucleus_shape: str = "sphere", axes=None, angle: float = 0.0):
         if not np.isfinite(nucleus_radius) or nucleus_radius <= 0:
             raise ValueError(f"spectral: nucleus_radius = {nucleus_radius!r} must be finite "
                              f"and positive")
@@ -62,10 +67,26 @@ class SpectralDiscretization(Discretization):
         ops, ang = self.ops, self.ops.angular
         self.R, self.n_ang = ops.R, ang.n_ang
         self.r_nodes = self.scale * ops.r_nodes
-        self._nodes = (self.center + self.r_nodes[:, None, None]
-                       * ang.directions[None, :, :]).reshape(-1, 3)
-        self._weights = (self.scale**3 * ops.radial_weights[:, None]
-                         * ang.weights[None, :]).ravel()
+        #: the surface-fitted nucleus (:mod:`.mapped`), None for the spherical one
+        self.mapped = None
+        self.nucleus_shape = nucleus_shape
+        if nucleus_shape == "ellipsoid":
+            self.mapped = self._mapped_nucleus(axes, angle)
+        elif nucleus_shape != "sphere":
+            raise ValueError(f"spectral: nucleus_shape = {nucleus_shape!r}: 'sphere' or "
+                             f"'ellipsoid'")
+        if self.mapped is None:
+            self._nodes = (self.center + self.r_nodes[:, None, None]
+                           * ang.directions[None, :, :]).reshape(-1, 3)
+            self._weights = (self.scale**3 * ops.radial_weights[:, None]
+                             * ang.weights[None, :]).ravel()
+        else:
+            rr = np.repeat(ops.r_nodes[:, None], self.n_ang, axis=1)
+            rr[:2 * ops.n_r] = self.mapped.r_mapped
+            self._nodes = (self.center + self.scale * rr[:, :, None]
+                           * ang.directions[None, :, :]).reshape(-1, 3)
+            self._weights = (self.scale**3 * self.mapped.radial_weights(ops)
+                             * ang.weights[None, :]).ravel()
         self._nodes.setflags(write=False)
         self._weights.setflags(write=False)
         #: point sets prepared for evaluation (the evaluator's cache, :mod:`.evaluator`)
@@ -103,7 +124,31 @@ class SpectralDiscretization(Discretization):
                 "domains": self.ops.n_domains, "n_r": self.ops.n_r,
                 "n_theta": ang.n_theta, "n_phi": ang.n_phi, "l_max": ang.L, "m_max": ang.M,
                 "center": self.center.tolist(), "radii": self.radii.tolist(),
-                "nucleus_radius": self.scale, "shell_factors": list(self.ops.shell_factors)}
+                "nucleus_radius": self.scale, "shell_factors": list(self.ops.shell_factors),
+                **self._describe_shape()}
+
+    def _mapped_nucleus(self, axes, angle):
+        """The ellipsoidal nucleus: ``axes`` absolute semi-axes (a, b, c), ``angle`` the
+        direction of a from x in the x-y plane (the binary frame angle plus the lag)."""
+        from .mapped import EllipsoidSurface, MappedNucleus
+
+        if self.symmetry == "spherical":
+            raise ValueError("spectral: nucleus_shape = 'ellipsoid' needs an angular grid "
+                             "(symmetry 'none' or 'equatorial', not 'spherical')")
+        ax = np.asarray(axes, dtype=float).reshape(-1) if axes is not None else None
+        if ax is None or ax.shape != (3,) or not np.all(np.isfinite(ax)) or np.any(ax <= 0):
+            raise ValueError(f"spectral: nucleus_shape = 'ellipsoid' needs three finite "
+                             f"positive semi-axes, got {axes!r}")
+        if not np.isfinite(angle):
+            raise ValueError(f"spectral: ellipsoid angle {angle!r} must be finite")
+        self._axes, self._angle = ax, float(angle)
+        return MappedNucleus(self.ops, EllipsoidSurface(ax / self.scale, angle))
+
+    def _describe_shape(self):
+        if self.mapped is None:
+            return {}
+        return {"nucleus_shape": "ellipsoid", "axes": self._axes.tolist(),
+                "angle": self._angle}
 
     def solve_poisson(self, source, guess=None, *, vector: bool = False) -> np.ndarray:
         """``Lap u = source`` with u -> 0 at infinity, for a batch ``(k, q)`` (exact BC)."""
@@ -114,6 +159,10 @@ class SpectralDiscretization(Discretization):
         if self.symmetry == "spherical" and vector:
             v = self._radial_of_vector(src)
             sol = self._vector_from_radial(self.scale**2 * (v @ self.ops.green[1].T))
+        elif self.mapped is not None:
+            sol = np.empty_like(src)
+            for par, rows in self._parity_groups(src.shape[0], vector):
+                sol[rows] = self.mapped.solve(self, src[rows], par) * self.scale**2
         else:
             sol = np.empty_like(src)
             for par, rows in self._parity_groups(src.shape[0], vector):
@@ -128,6 +177,11 @@ class SpectralDiscretization(Discretization):
         k = val.shape[0]
         if self.symmetry == "spherical" and vector:
             out = self._vector_gradient_spherical(val)
+        elif self.mapped is not None:
+            out = np.empty((k, self.R, self.n_ang, 3))
+            for par, rows in self._parity_groups(k, vector):
+                out[rows] = self.mapped.gradient(self, val[rows], par) / self.scale
+            out = out.reshape(k, -1, 3)
         else:
             out = np.empty((k, self.R, self.n_ang, 3))
             for par, rows in self._parity_groups(k, vector):

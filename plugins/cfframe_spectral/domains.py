@@ -15,10 +15,11 @@ external       u = 1/r = (1-xi)/2R_e  T_k in xi (i.e. in u)    Gauss-Radau, no u
 
 The mapping is a seam: the spherical (affine) mappings here have ``is_spherical = True``,
 so the Laplacian separates into per-l radial operators.  Surface-fitted nuclei (the
-triaxial ellipsoids of the paper's Eqs. 30-38, LORENE's ``Map_et``) will implement
-:class:`RadialMapping` with an angle-dependent boundary; the Poisson solver then moves the
-non-spherical part of the Laplacian to the source and iterates (not implemented yet:
-:class:`~.discretization.SpectralDiscretization` rejects a non-spherical mapping).
+triaxial ellipsoids of the paper's Eqs. 30-38, ``nucleus_shape = "ellipsoid"``) are in
+:mod:`.mapped`: r = xi R(theta, phi) in the nucleus and a linear blend from R(theta, phi)
+to the first shell's outer sphere; the Poisson solver moves the non-spherical part of the
+Laplacian (and of the C1 matching) to the source and iterates (GMRES).  These domains
+keep their spherical reference objects here, which give the nodes in xi and the bases.
 """
 
 from __future__ import annotations

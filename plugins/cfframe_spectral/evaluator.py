@@ -79,6 +79,57 @@ def _radial_contract(Z, m, R, dR, O, x, s, cph, sph, want_grad, idx, rows, val, 
                 g[2] += fr[j] * er2 + ft[j] * et2
 
 
+@numba.njit(cache=True)
+def _radial_contract_mapped(Z, m, R, dR, O, x, s, cph, sph, g_rho, kappa, want_grad, idx,
+                            rows, val, grad):
+    """As :func:`_radial_contract` in a mapped domain (surface-fitted nucleus, first
+    shell): ``dR`` and ``O`` are d/drho and 1/rho of the reference coordinate rho, and the
+    gradient is ``U_rho grad rho + (rho / r) [(1/rho) d_theta U e_theta
+    + (1/(rho sin)) d_phi U e_phi]`` (``g_rho`` (m, 3), ``kappa = rho / r``)."""
+    n = R.shape[1]
+    k = rows.shape[0]
+    v = np.empty(k)
+    fr = np.empty(k)
+    ft = np.empty(k)
+    fp = np.empty(k)
+    for p in range(m):
+        v[:] = 0.0
+        fr[:] = 0.0
+        ft[:] = 0.0
+        fp[:] = 0.0
+        for a in range(n):
+            r = R[p, a]
+            zy = Z[p, a * k:(a + 1) * k]
+            if want_grad:
+                d = dR[p, a]
+                o = O[p, a]
+                zt = Z[m + p, a * k:(a + 1) * k]
+                zp = Z[2 * m + p, a * k:(a + 1) * k]
+                for j in range(k):
+                    v[j] += r * zy[j]
+                    fr[j] += d * zy[j]
+                    ft[j] += o * zt[j]
+                    fp[j] += o * zp[j]
+            else:
+                for j in range(k):
+                    v[j] += r * zy[j]
+        q = idx[p]
+        for j in range(k):
+            val[rows[j], q] += v[j]
+        if want_grad:
+            g0, g1, g2 = g_rho[p, 0], g_rho[p, 1], g_rho[p, 2]
+            kp = kappa[p]
+            et0, et1, et2 = x[p] * cph[p], x[p] * sph[p], -s[p]
+            ep0, ep1 = -sph[p], cph[p]
+            for j in range(k):
+                g = grad[rows[j], q]
+                a_t = kp * ft[j]
+                a_p = kp * fp[j]
+                g[0] += fr[j] * g0 + a_t * et0 + a_p * ep0
+                g[1] += fr[j] * g1 + a_t * et1 + a_p * ep1
+                g[2] += fr[j] * g2 + a_t * et2
+
+
 class SpectralEvaluator(FieldEvaluator):
     """Evaluates a batch of fields ``(k, q)`` of a :class:`SpectralDiscretization`.
 
@@ -160,6 +211,8 @@ class SpectralEvaluator(FieldEvaluator):
         vals = np.zeros((self.k, m))
         grads = np.zeros((self.k, m, 3)) if gradient else np.zeros((1, 1, 3))
         dom_index = np.searchsorted(disc.radii, r, side="left")  # 0 nucleus ... external
+        if getattr(disc, "mapped", None) is not None:  # the ellipsoid bounds the nucleus
+            dom_index = disc.mapped.domain_of(rel / disc.scale, r / disc.scale, dom_index)
         if disc.symmetry == "spherical":
             val = np.zeros((m, self.k))
             grad = np.zeros((m, self.k, 3)) if gradient else None
@@ -222,6 +275,11 @@ class SpectralEvaluator(FieldEvaluator):
                 R, dR, O = radial[p if dom.kind == "nucleus" else 0]
                 Z = buffers[g, p][:nrow * m]
                 np.matmul(flat[:, cols], mat, out=Z)  # strided operand, reused output
+                if "map" in radial:
+                    g_rho, kappa = radial["map"]
+                    _radial_contract_mapped(Z, m, R, dR, O, x, s, cph, sph, g_rho, kappa,
+                                            gradient, sel, rows, vals, grads)
+                    continue
                 _radial_contract(Z, m, R, dR, O, x, s, cph, sph, gradient, sel, rows,
                                  vals, grads)
 
@@ -321,6 +379,12 @@ class _PreparedPoints:
             x = np.where(r > 0, rel[:, 2] / r, 1.0)
             s = np.where(r > 0, rho / r, 0.0)
         phi = np.arctan2(rel[:, 1], rel[:, 0])
+        mapped = getattr(disc, "mapped", None)
+        if mapped is not None and d < 2:
+            xi, g_rho, kappa = mapped.point_geometry(rel / disc.scale, r / disc.scale, d)
+            radial = mapped.ref[d].point_bases(xi, disc.scale, self.gradient)
+            radial["map"] = (np.ascontiguousarray(g_rho), np.ascontiguousarray(kappa))
+            return d, sel, x, s, phi, np.cos(phi), np.sin(phi), radial
         radial = dom.point_bases(xi, disc.scale, self.gradient)
         return d, sel, x, s, phi, np.cos(phi), np.sin(phi), radial
 

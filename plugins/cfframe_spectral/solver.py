@@ -42,6 +42,11 @@ class SpectralOptions(CFIterationOptions):
                                    min=0.1, max=10.0)
     symmetry: str = option("layout", "angular grid symmetry: 'layout' takes the layout's",
                            choices=("layout", "none", "equatorial", "spherical"))
+    nucleus_shape: str = option("sphere", "nucleus boundary: 'sphere' (radius from "
+                                "nucleus_boundary) or 'ellipsoid' (the body's fitted "
+                                "ellipsoid, Eq. 31: axes x nucleus_factor, the first shell's "
+                                "factors then relative to the longest axis)",
+                                choices=("sphere", "ellipsoid"))
 
     def validate(self):
         from cfframe.errors import OptionError
@@ -69,29 +74,57 @@ class SpectralSolver(CFFieldSolver):
     def _symmetry(self, layout: Layout) -> str:
         return layout.symmetry if self.options.symmetry == "layout" else self.options.symmetry
 
-    def discretize_body(self, body, symmetry: str) -> SpectralDiscretization:
-        """The domain set of one body: nucleus at its surface (or support) radius."""
+    def discretize_body(self, body, symmetry: str,
+                        frame_angle: float = 0.0) -> SpectralDiscretization:
+        """The domain set of one body: nucleus at its surface (or support) radius, or --
+        ``nucleus_shape = "ellipsoid"`` -- on its fitted ellipsoid, whose a axis points
+        along ``frame_angle + body.angle`` (the binary frame's angle plus the lag)."""
+        o = self.options
+        if o.nucleus_shape == "ellipsoid":
+            return self._ellipsoidal_body(body, symmetry, frame_angle)
         radius = body.surface_radius if self.options.nucleus_boundary == "surface" \
             else body.support_radius
         radius *= self.options.nucleus_factor
         if not np.isfinite(radius) or radius <= 0:
             raise ValueError(f"spectral: body {self.options.nucleus_boundary} radius "
                              f"{radius!r} cannot be a nucleus radius")
-        o = self.options
         return SpectralDiscretization(body.center, radius, n_r=o.n_r, n_theta=o.n_theta,
                                       n_phi=o.n_phi, shell_factors=o.shell_factors,
                                       symmetry=symmetry)
 
+    def _ellipsoidal_body(self, body, symmetry, frame_angle):
+        """Nucleus on the ellipsoid (a, b, c) x nucleus_factor; the domain set's scale is the
+        longest axis (so the first shell, to shell_factors[0] x that, encloses it).  A body
+        without fitted axes (``axes is None``) gets the sphere of its chosen radius."""
+        o = self.options
+        if body.axes is None:
+            r = body.surface_radius if o.nucleus_boundary == "surface" else body.support_radius
+            axes = np.full(3, float(r))
+        else:
+            axes = np.asarray(body.axes, dtype=float).reshape(3)
+        axes = axes * o.nucleus_factor
+        if not np.all(np.isfinite(axes)) or np.any(axes <= 0):
+            raise ValueError(f"spectral: body axes {axes.tolist()!r} cannot bound a nucleus")
+        angle = float(frame_angle) + float(body.angle)
+        return SpectralDiscretization(body.center, float(axes.max()), n_r=o.n_r,
+                                      n_theta=o.n_theta, n_phi=o.n_phi,
+                                      shell_factors=o.shell_factors, symmetry=symmetry,
+                                      nucleus_shape="ellipsoid", axes=axes, angle=angle)
+
     def domain_sets(self, layout: Layout, previous=None) -> list[DomainSet]:
         """One domain set per body, centred on it (a binary: two, paper Sec. II B)."""
         symmetry = self._symmetry(layout)
-        return [DomainSet(self.discretize_body(body, symmetry), i)
+        return [DomainSet(self.discretize_body(body, symmetry, layout.frame_angle), i)
                 for i, body in enumerate(layout.bodies)]
 
     def discretization_from_state(self, description, state):
         d = description
+        shape = d.get("nucleus_shape", "sphere")
+        extra = {} if shape == "sphere" else {
+            "nucleus_shape": shape, "axes": np.asarray(d["axes"], dtype=float),
+            "angle": float(d["angle"])}
         return SpectralDiscretization(np.asarray(d["center"], dtype=float),
                                       float(d["nucleus_radius"]), n_r=d["n_r"],
                                       n_theta=d["n_theta"], n_phi=d["n_phi"],
                                       shell_factors=tuple(float(f) for f in d["shell_factors"]),
-                                      symmetry=d["symmetry"])
+                                      symmetry=d["symmetry"], **extra)
