@@ -181,10 +181,19 @@ def test_mirror_symmetry_two_half_stars_and_a_body_off_the_plane(half_star):
     assert len(layout_of(shifted(s, [0, 0, 0.5]), "equatorial").bodies) == 1
 
 
-def test_a_one_body_solver_refuses_two_bodies_with_one_line(star):
+def one_body_fem(monkeypatch):
+    """Every built-in solver now solves binaries: the fem solver declared one-body here
+    stands for a third-party solver that solves single stars only."""
+    from cfframe_fem.solver import FEMSolver
+
+    monkeypatch.setattr(FEMSolver, "max_bodies", 1)
+
+
+def test_a_one_body_solver_refuses_two_bodies_with_one_line(star, monkeypatch):
     s, _ = star
     d = 1.2 * reach(s)
     lay = layout_of(joined(shifted(s, [d, 0, 0], 10_000), shifted(s, [-d, 0, 0])))
+    one_body_fem(monkeypatch)
     fem = registry.create("field_solver", "fem")
     assert type(fem).max_bodies == 1
     with pytest.raises(SceneError) as exc:
@@ -215,8 +224,10 @@ def build_pair(options, components):
                                            np.full(2 * n, components.eos.reference_entropy)))
 
 
-def test_a_two_star_scene_on_a_one_body_solver_exits_2(tmp_path, capsys):
+def test_a_two_star_scene_on_a_one_body_solver_exits_2(tmp_path, capsys, monkeypatch):
     from cfframe.cli import main
+
+    one_body_fem(monkeypatch)
 
     try:
         register("layout_test_pair", Options=PairOptions)(build_pair)
