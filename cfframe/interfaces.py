@@ -64,6 +64,7 @@ __all__ = [
     "Symmetry",
     "Discretization",
     "FieldEvaluator",
+    "PointEvaluation",
     "MetricAtPoints",
     "SolveRecord",
     "Metric",
@@ -175,6 +176,36 @@ class FieldEvaluator(abc.ABC):
         return None
 
 
+class PointEvaluation:
+    """Fields of one discretization evaluated at a fixed set of points, again and again.
+
+    Built once by :meth:`Discretization.at_points` for points that do not move while it
+    is used (the CF iteration over several domain sets reads every set's fields at the
+    other sets' nodes at every iteration); whatever depends on the points alone (domain
+    membership, radial bases, harmonics, interpolation weights) may be computed in the
+    constructor, so that :meth:`evaluate` costs only the contraction with the new values.
+
+    This default keeps nothing: :meth:`evaluate` is
+    ``discretization.evaluator(values, **kwargs).evaluate(points, gradient)``, so a
+    discretization that does not override :meth:`Discretization.at_points` gives exactly
+    the values of its evaluator.
+    """
+
+    def __init__(self, discretization: Discretization, points: np.ndarray, *,
+                 gradient: bool = True):
+        self.discretization = discretization
+        self.points = np.asarray(points)
+        self.gradient = bool(gradient)
+
+    def evaluate(self, values: np.ndarray, **kwargs):
+        """Values ``(k, m)`` at the points of the fields with node values ``values (k, q)``
+        and, if the object was built with ``gradient``, their gradients ``(k, m, 3)``
+        (else None).  ``kwargs`` are those of :meth:`Discretization.evaluator`
+        (``vector=True`` for a batch of Cartesian vectors under a symmetry)."""
+        ev = self.discretization.evaluator(values, **kwargs)
+        return ev.evaluate(self.points, self.gradient)
+
+
 #: The expansion centre of a discretization that does not set one.
 _ORIGIN = np.zeros(3)
 _ORIGIN.setflags(write=False)
@@ -255,6 +286,17 @@ class Discretization(abc.ABC):
     @abc.abstractmethod
     def evaluator(self, values: np.ndarray) -> FieldEvaluator:
         """An evaluator of fields ``(k, q)`` at arbitrary points."""
+
+    def at_points(self, points: np.ndarray, *, gradient: bool = True) -> PointEvaluation:
+        """A reusable evaluation of this discretization's fields at fixed ``points (m, 3)``
+        (:class:`PointEvaluation`), for points read many times with changing values.
+
+        Default: a :class:`PointEvaluation` that calls :meth:`evaluator` every time (the
+        same numbers, nothing prepared).  A method overrides it to build its point-only
+        work once; the results must equal :meth:`evaluator`'s up to round-off, and must
+        not depend on what was evaluated before (a resumed run re-reads them).
+        """
+        return PointEvaluation(self, points, gradient=gradient)
 
     def far_field(self, values: np.ndarray) -> np.ndarray:
         """``lim_{r->inf} r * f`` of the monopole of each field ``(k, q) -> (k,)``.

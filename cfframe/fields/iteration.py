@@ -561,6 +561,37 @@ def _iterate(step, x, moving, names, opts, t0):
     return x, it, history, per_field, accel
 
 
+def _comp_evaluations(discs):
+    """``out[i][j]``, j != i: set j's fields at set i's nodes, prepared once per solve
+    (:meth:`~cfframe.interfaces.Discretization.at_points`): the nodes do not move during a
+    solve, so what depends on them alone is built here, not at every iteration.  Not kept
+    across solves: in a run every solve has new nodes (the sets are re-centred each step,
+    and again at the step's mid-point re-solve)."""
+    return [{j: dj.at_points(np.asarray(di.nodes), gradient=True)
+             for j, dj in enumerate(discs) if j != i} for i, di in enumerate(discs)]
+
+
+def _comps(at_nodes, discs, xs, moving):
+    """The comp part of every set, ``(values (5, q), gradients (5, q, 3))``: the sum of
+    the other sets' primitive fields at its nodes (``at_nodes`` from
+    :func:`_comp_evaluations`; the shift rows only when it is solved)."""
+    out = []
+    for i, at_i in enumerate(at_nodes):
+        q = len(discs[i].nodes)
+        v = np.zeros((5, q))
+        g = np.zeros((5, q, 3))
+        for j, pe in at_i.items():
+            dv, dg = pe.evaluate(xs[j][:2])
+            v[:2] += dv
+            g[:2] += dg
+            if moving:
+                dv, dg = pe.evaluate(xs[j][2:], **vector_kwargs(discs[j]))
+                v[2:] += dv
+                g[2:] += dg
+        out.append((v, g))
+    return out
+
+
 def _solve_cf_sets(sets, sampler, eos, layout, previous, opts) -> CFMetric:
     """The CF iteration over several domain sets (module docstring of :func:`solve_cf`)."""
     t0 = time.perf_counter()
@@ -604,28 +635,17 @@ def _solve_cf_sets(sets, sampler, eos, layout, previous, opts) -> CFMetric:
         # than the saved and rebuilt values, and resume must be bit-identical
         return [np.ascontiguousarray(x[:, bounds[i]:bounds[i + 1]]) for i in range(len(discs))]
 
-    def comps(xs):
-        exps = [primitive_expansion(d, xi, moving) for d, xi in zip(discs, xs)]
-        out = []
-        for i, d in enumerate(discs):
-            v = np.zeros((5, sizes[i]))
-            g = np.zeros((5, sizes[i], 3))
-            for j, e in enumerate(exps):
-                if j != i:
-                    dv, dg = e.evaluate(np.asarray(d.nodes), gradient=True)
-                    v += dv
-                    g += dg
-            out.append((v, g))
-        return out, exps
+    at_nodes = _comp_evaluations(discs)
 
     def step(x):
         xs = split(x)
-        cs, _ = comps(xs)
+        cs = _comps(at_nodes, discs, xs, moving)
         return np.concatenate([p(xi, c) for p, xi, c in zip(problems, xs, cs)], axis=1)
 
     x, it, history, per_field, accel = _iterate(step, x, moving, names, opts, t0)
     xs = split(x)
-    cs, exps = comps(xs)
+    cs = _comps(at_nodes, discs, xs, moving)
+    exps = [primitive_expansion(d, xi, moving) for d, xi in zip(discs, xs)]
     parts_globals = []
     total_gradient = _shift_gradients(exps)
     for d, p, xi, c in zip(discs, problems, xs, cs):

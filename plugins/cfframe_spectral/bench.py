@@ -23,6 +23,13 @@ domain set of 3 x 17 x 13 x 12 per star):
   (half per star, z > 0 with mirror ghosts), as the CF driver samples it: per set the
   total and the set's own star (its body weights); baseline: one unweighted sample at
   all the nodes of both sets (one kernel sum per node);
+* ``spectral.comp_binary``: one CF iteration's "comp" evaluation of a binary: each set's
+  (nu, beta) and their gradients at the other set's 7956 nodes, through
+  ``Discretization.at_points`` built once per solve (its construction is not timed; its
+  time is in ``extra``); baseline: the GEMM floor of that contraction, per set one GEMM
+  ``(2 n_r, n_b+)(n_b+, 3m)`` over the other set's nodes, output preallocated (on one
+  thread this orientation of the thin product runs 1.5-2.3x faster than ``(3m, n_b+)(n_b+,
+  2 n_r)``, measured here: the floor is the faster one);
 * ``spectral.metric_at_binary``: ``CFMetric.at`` (N, A, N^i and first derivatives) at 1e5
   points, half in each star, of the binary moving with u~ = Omega z x r: 5 primitive
   fields (nu, beta, N^x, N^y, N^z) in each set's expansion, the sum of both; baseline: the
@@ -356,6 +363,43 @@ def _binary_gemms(ctx):
     return [np.matmul(Y, C, out=out) for Y, C, out in ctx["gemms"]]
 
 
+def _comp_setup():
+    """The cold binary's node values of both sets and, per ordered pair, the other set's
+    fields prepared at a set's nodes (``at_points``), as the CF iteration builds them."""
+    import time
+
+    ctx = _binary_setup()
+    metric = _binary_cold(ctx)
+    discs = [ds.discretization for ds in ctx["solver"].domain_sets(ctx["cold"][1])]
+    sets = metric.to_state()["sets"]
+    xs = [np.ascontiguousarray(sets[str(i)]["values"][:2]) for i in range(len(discs))]
+    t0 = time.perf_counter()
+    pairs = [(dj.at_points(np.asarray(di.nodes), gradient=True), xs[j])
+             for i, di in enumerate(discs) for j, dj in enumerate(discs) if j != i]
+    t_build = time.perf_counter() - t0
+    for pe, x in pairs:  # first use (a discretization may prepare lazily)
+        pe.evaluate(x)
+    t_first = time.perf_counter() - t0
+    ops = discs[0].ops
+    nb = ops.angular.basis[1].nb
+    rng = np.random.default_rng(3)  # fixed seed: the baseline's data
+    gemms = []  # the faster orientation of this thin product on one thread (measured)
+    for d in discs:
+        C = rng.normal(size=(2 * ops.n_r, nb))
+        Y = rng.normal(size=(nb, 3 * len(d.nodes)))
+        gemms.append((C, Y, np.empty((C.shape[0], Y.shape[1]))))
+    return {"pairs": pairs, "gemms": gemms,
+            "extra": {"at_points_build_seconds": t_build,
+                      "build_and_first_evaluation_seconds": t_first,
+                      "at_points": type(pairs[0][0]).__name__,
+                      "nodes_per_set": len(discs[0].nodes), "n_b_even": nb,
+                      "n_r": ops.n_r}}
+
+
+def _comp_run(ctx):
+    return [pe.evaluate(x) for pe, x in ctx["pairs"]]
+
+
 # ---- evaluation at points -------------------------------------------------------------
 def _eval_setup(gradient: bool, n_points: int = 100_000, n_fields: int = 20):
     d = _disc()
@@ -449,6 +493,10 @@ def benchmarks():
                   _sample_setup, _sample_sets, _sample_once,
                   "one unweighted sample at both sets' nodes", threads=1,
                   notes="per set: total + own star (the driver's two calls)"),
+        Benchmark("spectral.comp_binary", dict(grid, sets=2, fields=2, gradients=True),
+                  _comp_setup, _comp_run, _binary_gemms,
+                  "2 sets x GEMM (2 n_r, n_b+)x(n_b+, 3m) at the other set's nodes",
+                  threads=1, notes="at_points built once (not timed, see extra)"),
         Benchmark("spectral.metric_at_binary", {"sets": 2, "fields": 5, "points": 100_000},
                   _metric_binary_setup, _metric_binary_run, _binary_gemms,
                   "2 sets x GEMMs (3m, n_b+-)x(n_b+-, {4,1} n_r)", threads=1),
