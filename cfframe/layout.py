@@ -395,16 +395,9 @@ def binary_layout(positions, masses, smoothing_length, rho_star, member_2, *,
     angle, center = binary_frame(singles[0].center, singles[1].center)
     xp = to_frame(x, angle, center)
     floor = 2.0 * float(np.median(h))
-    shapes = []
-    for g, b in zip(groups, singles):
-        rel = xp[g] - to_frame(b.center, angle, center)[0]
-        phi = lag_angle(rel, m[g])
-        if rho is None:
-            keep = np.ones(len(g), dtype=bool)
-        else:
-            keep = rho[g] >= options.density_cut * rho[g].max()
-        axes, _ = fit_ellipsoid(rel[keep], phi, floor)
-        shapes.append((axes, phi))
+    shapes = [_fitted_shape(xp[g] - to_frame(b.center, angle, center)[0], m[g],
+                            None if rho is None else rho[g], options, floor)
+              for g, b in zip(groups, singles)]
     bodies = tuple(Body(center=b.center, surface_radius=b.surface_radius,
                         support_radius=b.support_radius, axes=axes, angle=phi)
                    for b, (axes, phi) in zip(singles, shapes))
@@ -418,9 +411,25 @@ def binary_layout(positions, masses, smoothing_length, rho_star, member_2, *,
                   neck_ratio=neck)
 
 
+def _fitted_shape(relative, masses, rho_star, options, floor) -> tuple[np.ndarray, float]:
+    """(axes, lag angle) of the particles at ``relative`` to their centre: Eq. 30 and the
+    ellipsoid through those above the density cut (Eqs. 35-38)."""
+    phi = lag_angle(relative, masses)
+    keep = np.ones(len(relative), dtype=bool) if rho_star is None \
+        else rho_star >= options.density_cut * rho_star.max()
+    axes, _ = fit_ellipsoid(relative[keep], phi, floor)
+    return axes, phi
+
+
 def _merged(positions, masses, smoothing_length, rho_star, symmetry, options) -> Layout:
+    """The one body a binary became, with its fitted ellipsoid (a bar, usually) and lag
+    angle measured from the x axis (the frame of a merged layout is the inertial one)."""
     body = single_body(positions, masses, smoothing_length, rho_star, symmetry=symmetry,
                        options=options)
+    axes, phi = _fitted_shape(np.asarray(positions, dtype=float) - body.center, masses,
+                              rho_star, options, 2.0 * float(np.median(smoothing_length)))
+    body = Body(center=body.center, surface_radius=body.surface_radius,
+                support_radius=body.support_radius, axes=axes, angle=phi)
     return Layout(bodies=(body,), symmetry=symmetry, merged=True)
 
 

@@ -242,6 +242,14 @@ def test_stars_in_contact_stay_two_through_the_previous_frame_then_merge():
     (xc, mc, hc, rhoc), _ = pair(1.0)
     merged = particle_layout(xc, mc, hc, rhoc, previous=lay)
     assert merged.kind == "merged" and len(merged.bodies) == 1
+    # the remnant's own ellipsoid: long along the line of the former centres (x)
+    a, b, c = merged.bodies[0].axes
+    assert a > 1.1 * b and merged.bodies[0].angle == pytest.approx(0.0, abs=1e-9)
+    assert np.all(ellipsoid_measure(xc, Layout(bodies=(merged.bodies[0],
+                                                       Body(np.array([1e3, 0, 0]), 1, 1,
+                                                            axes=np.ones(3))),
+                                               frame_center=np.array([500.0, 0, 0])),
+                                    0) <= 1 + 1e-12)
     assert particle_layout(x0, m0, h0, rho0, previous=merged).kind == "merged"
     # the threshold is an option: above 1 a binary never merges on the neck
     keep = particle_layout(xc, mc, hc, rhoc, previous=lay,
