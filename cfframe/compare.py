@@ -117,6 +117,38 @@ def _linear(solver, centers, weights, symmetry, extent):
             "_solve_seconds": t_solve, "_nodes": float(len(nodes))}
 
 
+def _linear_sets(solver, centers, weights, symmetry, extent, reach: float = 3.0):
+    """:func:`_linear` on the solver's own domain sets of a layout with one body per
+    Gaussian (radius ``reach``): a set that carries a body solves that Gaussian, a set
+    that carries all the matter (one grid or mesh) solves the sum; the potential is the
+    sum of the sets' solutions (the problem is linear)."""
+    centers = np.asarray(centers, dtype=float)
+    layout = Layout(bodies=tuple(Body(center=c, surface_radius=reach, support_radius=reach,
+                                      axes=np.full(3, reach)) for c in centers),
+                    symmetry=symmetry)
+    from .fields.solver import check_layout
+
+    check_layout(solver, layout)
+    com = (np.asarray(weights)[:, None] * centers).sum(0) / np.sum(weights)
+    pts = _probe_points(extent, symmetry=symmetry) + com
+    vals = np.zeros(len(pts))
+    t_solve, nodes = 0.0, 0
+    for dset in solver.domain_sets(layout):
+        disc = dset.discretization
+        own = range(len(centers)) if dset.body is None else [dset.body]
+        src = sum(weights[b] * np.exp(-np.sum((disc.nodes - centers[b]) ** 2, axis=1))
+                  for b in own)
+        t0 = time.perf_counter()
+        u = disc.solve_poisson(src[None, :])
+        t_solve += time.perf_counter() - t0
+        vals += disc.evaluator(u).evaluate(pts, gradient=False)[0][0]
+        nodes += len(disc.nodes)
+    exact = sum(w * _gaussian_u(np.linalg.norm(pts - c, axis=1)) for w, c in zip(weights,
+                                                                                  centers))
+    return {"potential": float(np.max(np.abs(vals - exact)) / np.max(np.abs(exact))),
+            "_solve_seconds": t_solve, "_nodes": float(nodes)}
+
+
 def _gaussian(solver):
     return _linear(solver, [[0.0, 0.0, 0.0]], [1.0], "none", 3.0)
 

@@ -26,6 +26,9 @@ Sweeps
 ``separation``
     two Gaussians at increasing separation in one expansion centred between them (the
     non-spherical case a single spectral domain set handles badly).
+``separation-sets``
+    the same Gaussians on the solver's own domain sets of a two-body layout (spectral:
+    one set per Gaussian; multigrid, fem: one grid or mesh around both).
 """
 
 from __future__ import annotations
@@ -242,6 +245,24 @@ def sweep_separation(solver_name, options, values=None, threshold=1e-3):
     return out
 
 
+def sweep_separation_sets(solver_name, options, values=None, threshold=1e-3):
+    from . import registry
+    from .compare import _linear_sets
+
+    values = values or [0.0, 1.0, 2.0, 3.0, 4.0, 6.0]
+    out = []
+    for d in values:
+        solver = registry.create("field_solver", solver_name, options)
+
+        def case(s=solver, d=d):
+            res = _linear_sets(s, [[-d / 2, 0.0, 0.0], [d / 2, 0.0, 0.0]], [1.0, 1.0],
+                               "equatorial", 2.0 + d / 2)
+            return res["potential"], 0, {}
+
+        out.append(_attempt("separation-sets", solver_name, d, case, threshold))
+    return out
+
+
 SWEEPS = {
     "compactness": (sweep_compactness, "central density rho_c (k = 100, Gamma = 2; maximum "
                     "mass at 3.18e-3)", 1e-4),
@@ -253,6 +274,8 @@ SWEEPS = {
     "resolution": (sweep_resolution, "rung of the resolution ladder", 1e-3),
     "separation": (sweep_separation, "separation of two unit Gaussians (s = 1) in one "
                    "expansion", 1e-3),
+    "separation-sets": (sweep_separation_sets, "separation of the two Gaussians on the "
+                        "solver's two-body domain sets", 1e-3),
 }
 
 

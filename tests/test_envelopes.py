@@ -193,3 +193,17 @@ def test_two_body_layout_is_solved_or_refused_clearly(solver, stars):
     m = metric.at(np.array([[0.0, 0.0, 0.0], [d / 2, 0.0, 0.0]]))
     assert np.all(np.isfinite(m.lapse))
     assert m.lapse[1] < m.lapse[0] < 1.0  # deeper at a star's centre than between them
+
+
+def test_two_gaussians_on_two_spectral_sets_at_every_separation():
+    """The separation sweep's failure (one expansion: 8.4e-2 at d = 6) is the single
+    set's, not the method's: on the binary's two domain sets the same Gaussians are
+    solved to round-off at every separation (measured 1.4e-10 .. 2.2e-10), and a grid
+    covering both is the same one grid either way."""
+    one = {p.value: p for p in run_sweep("separation", "spectral", {})}
+    two = {p.value: p for p in run_sweep("separation-sets", "spectral", {})}
+    assert one[6.0].error > 1e-2 and one[6.0].status == "inaccurate"
+    assert all(p.status == "ok" and p.error < 1e-6 for p in two.values()), two
+    grid_one = run_sweep("separation", "multigrid", {}, values=[3.0])[0]
+    grid_two = run_sweep("separation-sets", "multigrid", {}, values=[3.0])[0]
+    assert grid_two.error == grid_one.error
