@@ -11,20 +11,30 @@ from cfframe.interfaces import Body, Layout, MatterSample
 TOV = isotropic_tov()
 
 
-def stars_sampler(centers, velocity=None):
+def stars_sampler(centers, velocity=None, velocities=None):
     """Exact OV stars at ``centers``; ``weights`` (one per star) select them, as the
-    per-particle weights of a body select its particles.  ``velocity``: u~ in every star."""
+    per-particle weights of a body select its particles.  ``velocity``: u~ in every star;
+    ``velocities``: one u~ per star (``(n_stars, 3)``; uniform in each star), instead."""
     centers = [np.asarray(c, dtype=float) for c in centers]
+    if velocity is not None and velocities is not None:
+        raise ValueError("stars_sampler: give velocity or velocities, not both")
+    if velocities is not None:
+        velocities = np.asarray(velocities, dtype=float)
+        if velocities.shape != (len(centers), 3):
+            raise ValueError(f"stars_sampler: velocities {velocities.shape}, expected "
+                             f"({len(centers)}, 3)")
+    elif velocity is not None:
+        velocities = np.tile(np.asarray(velocity, dtype=float).reshape(3), (len(centers), 1))
 
     def sampler(points, weights=None):
         w = np.ones(len(centers)) if weights is None else np.asarray(weights, dtype=float)
         rs = np.zeros(len(points))
-        for c, wi in zip(centers, w):
+        u = np.zeros((len(points), 3))
+        for q, (c, wi) in enumerate(zip(centers, w)):
             rho, _, A = TOV.profile(np.linalg.norm(points - c, axis=1))
             rs += wi * A**3 * rho
-        u = np.zeros((len(points), 3))
-        if velocity is not None:
-            u[rs > 0] = velocity
+            if velocities is not None:
+                u[wi * rho > 0] = velocities[q]
         return MatterSample(rs, np.full(len(points), TOV.k), u)
 
     return sampler
