@@ -329,17 +329,14 @@ def test_fem_ladder_shift_k_rho2_and_j():
     assert d[0][0] > d[1][0] > d[2][0] and d[0][1] > d[1][1] > d[2][1]
 
 
-@pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="the two-set rho_2 moment keeps only the odd part of "
-                   "the shift beyond each set's ball: for stars with opposite momenta it "
-                   "is not the all-space integral (see docs, 'Orbiting stars')")
 def test_spectral_rho2_moment_is_the_all_space_integral():
     """The total momentum is zero, so int rho_2 x^k x^l converges (rho_2 ~ r^-6) and
-    Q_2 is the plain integral.  The spectral K integrated over all space (diag):
-    31.50, 18.35, 10.51 at 17x13x12 (the quadrature changes by 4e-6 relative when
-    refined); the globals give 50.29, 14.86, 8.65 (17x13x12), drifting to 51.13, 14.94,
-    8.66 (25x17x16) and 52.72, 14.95, 8.68 (33x25x24) while the integral of the same
-    metric moves by < 1 %."""
+    Q_2 is the plain integral: each of the two sets takes its share of rho_2 of the total
+    field everywhere (cfframe.fields.iteration._rho2_moment).  Against the spectral K
+    integrated over all space (diag 31.50, 18.35, 10.51 at 17x13x12): measured 7.7e-3,
+    1.2e-3, 1.5e-4 at 13x9x8, 17x13x12, 25x17x16.  (Before, outside each set's ball only
+    the part of K odd about that set's centre was kept -- the companion's field is not
+    -- and the globals gave 50.29, 14.86, 8.65, drifting with resolution.)"""
     m = spectral((17, 13, 12))
     brute = rho2_in_ball(m)
-    assert np.abs(np.diag(m.globals["rho2_moment"]) / brute[1:] - 1).max() < 0.02
+    assert np.abs(np.diag(m.globals["rho2_moment"]) / brute[1:] - 1).max() < 2e-3

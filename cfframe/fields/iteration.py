@@ -278,13 +278,18 @@ def volume_moment(disc, f, mask=None) -> np.ndarray:
     return I + np.outer(c, D) + np.outer(D, c) + M0 * np.outer(c, c)
 
 
-def _rho2_moment(disc, problem, rho2, N, A, d_shift, shift_gradient_at):
+def _rho2_moment(disc, problem, rho2, N, A, d_shift, shift_gradient_at, several=False):
     """The set's share of ``int rho_2 x^k x^l`` (:mod:`.moments`): rho_2 over the set's
     inner ball, the part of rho_2 odd about its centre outside it; the Bowen-York tail of
-    the total momentum is added once the sets are composed (:func:`_regularise_rho2`)."""
+    the total momentum is added once the sets are composed (:func:`_regularise_rho2`).
+
+    One of ``several`` sets takes its share of rho_2 of the total field everywhere: the
+    odd/even split about one centre does not hold for the sum of two stars' fields (the
+    companion's field is not odd about this set's centre), and with no net momentum --
+    a binary in its centre-of-mass frame -- K ~ r^-3 far away and the moment converges."""
     frac = 1.0 if problem.fraction is None else problem.fraction
     ball = disc.inner_ball()
-    if ball is None:
+    if ball is None or several:
         return volume_moment(disc, rho2 * frac)
     _, inside = ball
     inner = volume_moment(disc, rho2 * frac, inside)
@@ -302,7 +307,9 @@ def _regularise_rho2(glob, discs):
     """Add the regularised Bowen-York rho_2 moment beyond every set's inner ball for the
     total ADM momentum (:func:`.moments.rho2_far_tail`); records the ball radii."""
     balls = [d.inner_ball() for d in discs]
-    if any(b is None for b in balls) or "rho2_moment" not in glob:
+    if any(b is None for b in balls) or "rho2_moment" not in glob or len(discs) > 1:
+        # several sets integrate rho_2 everywhere (_rho2_moment): regular for a binary
+        # without net momentum; a net momentum's divergent part is not removed there
         return
     P = np.asarray(glob.get("linear_momentum", np.zeros(3)), dtype=float)
     radii = [b[0] for b in balls]
@@ -322,7 +329,8 @@ def _shift_gradients(expansions):
     return at
 
 
-def _set_globals(disc, problem: CFProblem, x, comp, shift_gradient_at=None) -> dict[str, Any]:
+def _set_globals(disc, problem: CFProblem, x, comp, shift_gradient_at=None,
+                 several: bool = False) -> dict[str, Any]:
     """One set's share of Eqs. (41)-(43) and of the rho_2 moments, about the origin.
 
     Volume integrals take the set's share of the integrand (its source fraction: the
@@ -343,7 +351,8 @@ def _set_globals(disc, problem: CFProblem, x, comp, shift_gradient_at=None) -> d
         "adm_mass_volume": float(w @ cf.rho_adm(A, E, KK)),
         "adm_mass_rho2": float(w @ rho2),
         "rest_mass_volume": float(w @ problem.rho_star),
-        "rho2_moment": _rho2_moment(disc, problem, rho2, N, A, d_shift, shift_gradient_at),
+        "rho2_moment": _rho2_moment(disc, problem, rho2, N, A, d_shift, shift_gradient_at,
+                                    several),
     }
     try:
         field = x[1] - x[0] if problem.formulation == "nu_beta" else x[0]
@@ -649,7 +658,7 @@ def _solve_cf_sets(sets, sampler, eos, layout, previous, opts) -> CFMetric:
     parts_globals = []
     total_gradient = _shift_gradients(exps)
     for d, p, xi, c in zip(discs, problems, xs, cs):
-        parts_globals.append(_set_globals(d, p, xi, c, total_gradient))
+        parts_globals.append(_set_globals(d, p, xi, c, total_gradient, several=True))
     glob = _compose_globals(parts_globals)
     _regularise_rho2(glob, discs)
     details = {"discretization": [d.describe() for d in discs], "start": start,

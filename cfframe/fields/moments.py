@@ -39,9 +39,13 @@ R = 9-16, a logarithmic term ``-(6/5) M STF(PP) ln R`` in the moment: Q_2 depend
 ball radius through it (constant in time when P is).  In a binary only the residual
 momentum feeds these terms.
 
-Several sets: each integrates its share over its own ball (the odd part outside it) and
-takes ``1/n_sets`` of T for the total P (far away every set's vacuum share tends to
-1/n_sets); exact for the divergent part, the binary-field-solves issue tests the rest.
+Several sets: the split above does not hold for the sum of two stars' fields (the
+companion's field is not odd about this set's centre: with it, the moment of two stars
+with momenta +-P came out 50.3 against the integral's 31.5).  Each set integrates its
+share of rho_2 of the total field everywhere instead, which converges when the net
+momentum vanishes -- a binary in its centre-of-mass frame (measured 1.2e-3 from the
+all-space integral at 17x13x12, tests/test_binary_moving.py); for several sets with a net
+momentum the divergent part is not removed (:func:`rho2_far_tail` serves one set).
 """
 
 from __future__ import annotations
