@@ -30,6 +30,34 @@ __all__ = ["SpectralEvaluator"]
 _CHUNK = 256
 
 
+@numba.njit(cache=True, inline="always")
+def _radial_sums(Z, m, p, R, dR, O, want_grad, v, fr, ft, fp):
+    """Point p's radial sums of one parity block (both contraction kernels): the value
+    ``v`` and the radial and angular derivative sums ``fr``, ``ft``, ``fp`` per field."""
+    n = R.shape[1]
+    k = v.shape[0]
+    v[:] = 0.0
+    fr[:] = 0.0
+    ft[:] = 0.0
+    fp[:] = 0.0
+    for a in range(n):
+        r = R[p, a]
+        zy = Z[p, a * k:(a + 1) * k]
+        if want_grad:
+            d = dR[p, a]
+            o = O[p, a]
+            zt = Z[m + p, a * k:(a + 1) * k]
+            zp = Z[2 * m + p, a * k:(a + 1) * k]
+            for j in range(k):
+                v[j] += r * zy[j]
+                fr[j] += d * zy[j]
+                ft[j] += o * zt[j]
+                fp[j] += o * zp[j]
+        else:
+            for j in range(k):
+                v[j] += r * zy[j]
+
+
 @numba.njit(cache=True)
 def _radial_contract(Z, m, R, dR, O, x, s, cph, sph, want_grad, idx, rows, val, grad):
     """Radial sums for one parity block: ``Z`` is (3m, n*k) (rows: Y, dY/dtheta,
@@ -38,33 +66,13 @@ def _radial_contract(Z, m, R, dR, O, x, s, cph, sph, want_grad, idx, rows, val, 
     val[rows[j], idx[p]] += sum_a R[p, a] Z[p, a, j]; the gradient from the spherical
     components d_r f (R'), (1/r) d_theta f and (1/(r sin)) d_phi f (R/r).
     """
-    n = R.shape[1]
     k = rows.shape[0]
     v = np.empty(k)
     fr = np.empty(k)
     ft = np.empty(k)
     fp = np.empty(k)
     for p in range(m):
-        v[:] = 0.0
-        fr[:] = 0.0
-        ft[:] = 0.0
-        fp[:] = 0.0
-        for a in range(n):
-            r = R[p, a]
-            zy = Z[p, a * k:(a + 1) * k]
-            if want_grad:
-                d = dR[p, a]
-                o = O[p, a]
-                zt = Z[m + p, a * k:(a + 1) * k]
-                zp = Z[2 * m + p, a * k:(a + 1) * k]
-                for j in range(k):
-                    v[j] += r * zy[j]
-                    fr[j] += d * zy[j]
-                    ft[j] += o * zt[j]
-                    fp[j] += o * zp[j]
-            else:
-                for j in range(k):
-                    v[j] += r * zy[j]
+        _radial_sums(Z, m, p, R, dR, O, want_grad, v, fr, ft, fp)
         q = idx[p]
         for j in range(k):
             val[rows[j], q] += v[j]
@@ -86,33 +94,13 @@ def _radial_contract_mapped(Z, m, R, dR, O, x, s, cph, sph, g_rho, kappa, want_g
     shell): ``dR`` and ``O`` are d/drho and 1/rho of the reference coordinate rho, and the
     gradient is ``U_rho grad rho + (rho / r) [(1/rho) d_theta U e_theta
     + (1/(rho sin)) d_phi U e_phi]`` (``g_rho`` (m, 3), ``kappa = rho / r``)."""
-    n = R.shape[1]
     k = rows.shape[0]
     v = np.empty(k)
     fr = np.empty(k)
     ft = np.empty(k)
     fp = np.empty(k)
     for p in range(m):
-        v[:] = 0.0
-        fr[:] = 0.0
-        ft[:] = 0.0
-        fp[:] = 0.0
-        for a in range(n):
-            r = R[p, a]
-            zy = Z[p, a * k:(a + 1) * k]
-            if want_grad:
-                d = dR[p, a]
-                o = O[p, a]
-                zt = Z[m + p, a * k:(a + 1) * k]
-                zp = Z[2 * m + p, a * k:(a + 1) * k]
-                for j in range(k):
-                    v[j] += r * zy[j]
-                    fr[j] += d * zy[j]
-                    ft[j] += o * zt[j]
-                    fp[j] += o * zp[j]
-            else:
-                for j in range(k):
-                    v[j] += r * zy[j]
+        _radial_sums(Z, m, p, R, dR, O, want_grad, v, fr, ft, fp)
         q = idx[p]
         for j in range(k):
             val[rows[j], q] += v[j]
