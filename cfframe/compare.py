@@ -55,6 +55,7 @@ from typing import Any
 
 import numpy as np
 
+from .fields import check_layout
 from .interfaces import Body, Layout, MatterSample
 from .records import Symmetry
 
@@ -126,8 +127,6 @@ def _linear_sets(solver, centers, weights, symmetry, extent, reach: float = 3.0)
     layout = Layout(bodies=tuple(Body(center=c, surface_radius=reach, support_radius=reach,
                                       axes=np.full(3, reach)) for c in centers),
                     symmetry=symmetry)
-    from .fields.solver import check_layout
-
     check_layout(solver, layout)
     com = (np.asarray(weights)[:, None] * centers).sum(0) / np.sum(weights)
     pts = _probe_points(extent, symmetry=symmetry) + com
@@ -334,13 +333,6 @@ def _pair_layout(radius: float, separation: float, symmetry: str = "equatorial")
                                for q, c in enumerate(centers)), symmetry=symmetry)
 
 
-def _refuse_bodies(solver, layout):
-    """The solver's one-line refusal of a layout with more bodies than it solves."""
-    from .fields.solver import check_layout
-
-    check_layout(solver, layout)
-
-
 #: probe points of the two-body problems: the ball of 3 stellar radii about the centre of
 #: mass (both stars and the gap), z >= 0; fewer than the single-star problems' since they
 #: travel to the parent (differences to the reference solve)
@@ -355,7 +347,7 @@ def _two_stars(solver, separation: float = 3.0):
     reference solver's finest rung)."""
     star = _ov_star()
     layout = _pair_layout(star.radius, separation * star.radius)
-    _refuse_bodies(solver, layout)
+    check_layout(solver, layout)
     sampler = _exact_stars_sampler(star, [b.center for b in layout.bodies])
     t0 = time.perf_counter()
     metric = solver.solve(sampler, star.eos, layout)
@@ -405,7 +397,7 @@ def _two_spheres(solver, separation: float = 3.0, compactness: float = 1e-9,
     # the n = 1 equilibrium constant, R = sqrt(pi k / 2) (G = 1): P / rho ~ M / R as well
     eos = registry.create("eos", "polytrope", gamma=2.0, k=2 * radius**2 / math.pi)
     layout = _pair_layout(radius, separation * radius)
-    _refuse_bodies(solver, layout)
+    check_layout(solver, layout)
     centers = [b.center for b in layout.bodies]
 
     def sampler(points, weights=None):

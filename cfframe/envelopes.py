@@ -227,40 +227,31 @@ def sweep_horizon_cold(solver_name, options, values=None, threshold=1e-2):
     return sweep_horizon(solver_name, options, values, threshold, warm=False)
 
 
-def sweep_separation(solver_name, options, values=None, threshold=1e-3):
+def sweep_separation(solver_name, options, values=None, threshold=1e-3, *, sets=False):
+    """Two unit Gaussians at the separations ``values``: in one expansion centred between
+    them (:func:`cfframe.compare._linear`), or with ``sets`` on the solver's own domain
+    sets of a two-body layout (:func:`cfframe.compare._linear_sets`)."""
     from . import registry
-    from .compare import _linear
+    from .compare import _linear, _linear_sets
 
+    linear = _linear_sets if sets else _linear
+    name = "separation-sets" if sets else "separation"
     values = values or [0.0, 1.0, 2.0, 3.0, 4.0, 6.0]
     out = []
     for d in values:
         solver = registry.create("field_solver", solver_name, options)
 
         def case(s=solver, d=d):
-            res = _linear(s, [[-d / 2, 0.0, 0.0], [d / 2, 0.0, 0.0]], [1.0, 1.0],
-                          "equatorial", 2.0 + d / 2)
+            res = linear(s, [[-d / 2, 0.0, 0.0], [d / 2, 0.0, 0.0]], [1.0, 1.0],
+                         "equatorial", 2.0 + d / 2)
             return res["potential"], 0, {}
 
-        out.append(_attempt("separation", solver_name, d, case, threshold))
+        out.append(_attempt(name, solver_name, d, case, threshold))
     return out
 
 
 def sweep_separation_sets(solver_name, options, values=None, threshold=1e-3):
-    from . import registry
-    from .compare import _linear_sets
-
-    values = values or [0.0, 1.0, 2.0, 3.0, 4.0, 6.0]
-    out = []
-    for d in values:
-        solver = registry.create("field_solver", solver_name, options)
-
-        def case(s=solver, d=d):
-            res = _linear_sets(s, [[-d / 2, 0.0, 0.0], [d / 2, 0.0, 0.0]], [1.0, 1.0],
-                               "equatorial", 2.0 + d / 2)
-            return res["potential"], 0, {}
-
-        out.append(_attempt("separation-sets", solver_name, d, case, threshold))
-    return out
+    return sweep_separation(solver_name, options, values, threshold, sets=True)
 
 
 SWEEPS = {
