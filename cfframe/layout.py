@@ -349,10 +349,10 @@ def overlap_weight(f1, f2) -> np.ndarray:
     e1 = np.asarray(f1, dtype=float) - 1.0
     e2 = np.asarray(f2, dtype=float) - 1.0
     in1, in2 = e1 < 0, e2 < 0
+    c1, c2 = e1 * e1 * e1, e2 * e2 * e2
     with np.errstate(invalid="ignore", divide="ignore"):
-        lens = e1**3 / (e1**3 + e2**3)
-        out = e2**3 / (e1**3 + e2**3)
-    w = np.where(in1 & in2, lens, np.where(in1, 1.0, np.where(in2, 0.0, out)))
+        shared = np.where(in1, c1, c2) / (c1 + c2)  # inside both: Eq. 61; outside both
+    w = np.where(in1 != in2, in1.astype(float), shared)
     return np.where(np.isfinite(w), w, 0.5)
 
 

@@ -153,6 +153,28 @@ def _layout(ctx):
     return particle_layout(ctx["x"], ctx["m"], ctx["h"], ctx["rho"])
 
 
+def _binary_context(n):
+    """Two copies of the n/2-particle bench star 3 radii apart, and the layout of the
+    step before (from the labels), as a binary run hands it to the layout."""
+    from cfframe.layout import binary_layout
+
+    c = _context(n // 2)
+    R = float(np.linalg.norm(c["x"], axis=1).max())
+    shift = np.array([1.5 * R, 0.0, 0.0])
+    both = {k: np.concatenate([c[k], c[k]]) for k in ("m", "h", "rho")}
+    both["x"] = np.concatenate([c["x"] - shift, c["x"] + shift])
+    labels = np.repeat([False, True], len(c["x"]))
+    both["previous"] = binary_layout(both["x"], both["m"], both["h"], None, labels)
+    return both
+
+
+def _binary_layout(ctx):
+    from cfframe.layout import particle_layout
+
+    return particle_layout(ctx["x"], ctx["m"], ctx["h"], ctx["rho"],
+                           previous=ctx["previous"])
+
+
 def _one_body(ctx):
     from cfframe.layout import single_body
 
@@ -202,6 +224,11 @@ def benchmarks():
                          _one_body, "single_body over all particles (centre and radii)",
                          threads=1, notes="body detector (connected kernel supports) + "
                          "one Body per component, run twice per step"))
+    out.append(Benchmark("layout.binary", {"n": 100_000}, lambda: _binary_context(100_000),
+                         _binary_layout, _one_body, "single_body over all particles "
+                         "(centre and radii)", threads=1, notes="membership by the previous "
+                         "frame, lag angles, ellipsoids, overlap weights, neck ratio; run "
+                         "twice per step"))
     out.append(Benchmark("sph.startup", {"process": "fresh"}, _startup_context,
                          lambda c: c["run"](), lambda c: c["base"](),
                          "fresh python importing numpy"))
