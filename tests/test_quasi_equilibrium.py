@@ -29,6 +29,12 @@ from cfframe.initial_data.quasi_equilibrium.solver import (
 from cfframe.physics import cf, helical
 
 MB = 0.14614
+#: the star quadrature with the coarse azimuth (16 phi points) for the tests at d = 4 that
+#: check something else than the quadrature (corotation, unequal masses): at d = 4 it gives
+#: Omega to 1.1e-5 of the dense 16 x 14 x 36 (measured: 0.05968700 against 0.05968764) and
+#: the same virial error (5.8e-5), in half the time; near contact it is too coarse (the
+#: module fixture and docs/quasi-equilibrium.md use the default)
+WIDE_GRID = (16, 10, 16)
 
 
 def _eos():
@@ -183,7 +189,7 @@ def test_particles_match_the_density_and_their_field_solve_is_close(binary):
 
 def test_corotating_binary_rotates_rigidly(binary):
     qe = solve_binary(_eos(), (MB, MB), 4.0, flow="corotating", field_solver=_solver(),
-                      tolerance=1e-5)
+                      grid=WIDE_GRID, tolerance=1e-5)
     s = qe.stars[0]
     p = s.grid.points()[::7]
     mt = qe.matter(p)
@@ -199,7 +205,8 @@ def test_corotating_binary_rotates_rigidly(binary):
 
 
 def test_unequal_masses_converge_with_the_axis_near_the_centre_of_mass():
-    qe = solve_binary(_eos(), (MB, 0.9 * MB), 4.0, field_solver=_solver(), tolerance=1e-5)
+    qe = solve_binary(_eos(), (MB, 0.9 * MB), 4.0, field_solver=_solver(), tolerance=1e-5,
+                      grid=WIDE_GRID)
     summ = qe.summary()
     assert summ["star2_baryon_mass"] == pytest.approx(0.9 * MB, rel=1e-4)
     # the stars are placed about the baryon-mass centre (x = 0); the lighter star is

@@ -50,7 +50,7 @@ from ...physics import helical
 from ...records import Body, Layout, MatterSample, Symmetry
 from ..tov import _Thermo
 from .isolated import QEError, star_for_baryon_mass
-from .star import PotentialBasis, StarGrid
+from .star import PotentialBasis, StarGrid, default_star_grid
 
 __all__ = ["QEBinary", "QEStar", "QEError", "solve_binary", "tov_for_baryon_mass",
            "FLOWS"]
@@ -404,7 +404,7 @@ def _log_enthalpy_on(qe: QEBinary, pts_list):
 
 def solve_binary(eos: EquationOfState, baryon_masses, separation: float, *,
                  flow: str = "irrotational", field_solver: FieldSolver | None = None,
-                 psi_degree: int = 8, grid: tuple[int, int, int] = (16, 10, 16),
+                 psi_degree: int = 8, grid: tuple[int, int, int] | None = None,
                  tolerance: float = 1e-7, max_iterations: int = 200,
                  inner: int = 2, anderson_depth: int = 5, anderson_mixing: float = 0.5,
                  mass_step: float = 0.05, mass_gain: float = 1.0,
@@ -425,7 +425,8 @@ def solve_binary(eos: EquationOfState, baryon_masses, separation: float, *,
     field_solver : any field-solver plugin instance (default: spectral, 17x13x12,
         equatorial symmetry); one domain set per star
     psi_degree : total degree of Psi's Legendre-product basis
-    grid : (n_r, n_mu, n_phi) of each star's surface-fitted quadrature
+    grid : (n_r, n_mu, n_phi) of each star's surface-fitted quadrature (default:
+        :func:`~.star.default_star_grid` of ``psi_degree``, 16 x 10 x 36 at degree 8)
     mass_step, mass_gain : the cap on, and the factor of, the Newton step of ln h_c on the
         baryon mass per iteration (the isolated star's slope)
     field_tolerance : the CF iteration's tolerance in every field solve, if tighter than
@@ -458,6 +459,8 @@ def solve_binary(eos: EquationOfState, baryon_masses, separation: float, *,
                       f"isolated stars' radii ({iso[0].radius + iso[1].radius:.6g}): the "
                       f"stars would touch")
     xc = np.array([-separation * Mb[1], separation * Mb[0]]) / Mb.sum()
+    if grid is None:
+        grid = default_star_grid(psi_degree)
     n_r, n_mu, n_phi = grid
     stars = []
     for i in range(2):

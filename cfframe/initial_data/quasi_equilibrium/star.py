@@ -29,7 +29,24 @@ import numpy as np
 import scipy.linalg as sla
 from numpy.polynomial import legendre as L
 
-__all__ = ["StarGrid", "PotentialBasis"]
+__all__ = ["StarGrid", "PotentialBasis", "default_star_grid"]
+
+
+def default_star_grid(psi_degree: int) -> tuple[int, int, int]:
+    """(n_r, n_mu, n_phi) of the star quadrature for Psi of total degree ``psi_degree``:
+    16 x 10 x (4 degree + 4), 16 x 10 x 36 at degree 8.
+
+    The azimuth is the direction that needs it: products of two basis functions carry
+    Fourier modes up to m = 2 x degree, which the uniform phi rule integrates exactly only
+    with n_phi > 2 x degree, and zeta = N A rho / h adds the star's tidal shape on top,
+    sharpest at the inner edge near the cusp.  Measured at 17x13x12
+    (docs/quasi-equilibrium.md): at 20.42 M_ch, 16 x 10 x 24, 16 x 10 x 36 and
+    16 x 14 x 36 agree in Omega to 6e-5 (the old 16 x 10 x 16 gave chi = 1.39 instead of
+    0.58, and 16 x 14 x 16 does not converge); at 19.91 M_ch, next to the cusp,
+    16 x 10 x 36 agrees with 16 x 14 x 36 (Omega to 6e-5, a2/a1 0.866) where 16 x 10 x 24
+    does not (a2/a1 0.829, 182 iterations)."""
+    deg = int(psi_degree)
+    return (16, 10, max(16, 4 * deg + 4))
 
 
 class StarGrid:
