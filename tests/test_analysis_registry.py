@@ -8,10 +8,12 @@ from conftest import STANDIN_SCENE, make_distribution
 from cfframe import registry
 from cfframe.analyses import DustCollapseAnalysis, TOVStarAnalysis
 from cfframe.analyses import base as analysis
+from cfframe.analyses.binary_orbit import BinaryOrbitAnalysis
 from cfframe.errors import PluginNotFoundError, SceneError
 from cfframe.scene import loads_scene
 
-BUILTINS = {"tov_star": TOVStarAnalysis, "dust_collapse": DustCollapseAnalysis}
+BUILTINS = {"tov_star": TOVStarAnalysis, "dust_collapse": DustCollapseAnalysis,
+            "binary_orbit": BinaryOrbitAnalysis}
 
 
 def test_builtins_come_through_entry_points():
@@ -26,8 +28,9 @@ def test_builtins_come_through_entry_points():
 
 
 def test_unknown_kind_is_one_line_naming_the_valid_kinds(standin):
-    with pytest.raises(PluginNotFoundError, match=r"^\[analysis\] kind = 'tov_sta': unknown; "
-                                                  r"valid kinds: dust_collapse, tov_star"):
+    with pytest.raises(PluginNotFoundError,
+                       match=r"^\[analysis\] kind = 'tov_sta': unknown; "
+                             r"valid kinds: binary_orbit, dust_collapse, tov_star"):
         analysis.get_analysis("tov_sta")
     with pytest.raises(SceneError, match=r"^\[analysis\] kind = 'nope': unknown; valid "
                                          r"kinds: .*dust_collapse.*tov_star"):

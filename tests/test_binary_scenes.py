@@ -37,3 +37,14 @@ def test_the_scenes_k_makes_the_chirp_mass_one():
     assert chirp_mass(star.adm_mass, star.adm_mass) == pytest.approx(1.0, rel=1e-6)
     # and 1.4 M_sun stars: the mass unit M_ch = 1.4 x 2^-0.2 M_sun
     assert sc.run.mass_unit_msun == pytest.approx(1.4 * 2**-0.2, rel=1e-5)
+
+
+@pytest.mark.parametrize("name", ["rr1", "rr2"])
+def test_radiation_reaction_scenes_use_the_pattern_speed(name):
+    """Irrotational stars: Eq. (53)'s omega (angular momentum over moment of inertia) is
+    low by mu r^2 / (mu r^2 + I_spin) and the losses by its fourth power; the RR scenes use
+    the m = 2 pattern speed with the rigid-rotation Q^[5] rule, exact for a rigidly turning
+    quadrupole (issue 17, item 2)."""
+    br = load_scene(name, (), preset="quick").backreaction.options
+    assert br.omega_estimator == "quadrupole_phase"
+    assert br.fifth_derivative == "rigid_rotation"

@@ -47,6 +47,10 @@ class IrrotationalBinaryOptions:
     neighbours: float = option(50.0, "target neighbour number N_N", min=8.0)
     tolerance: float = option(0.0025, "mass iteration: max |rho_SPH - rho_*| / rho_*c "
                               "(paper: 0.25%)", min=0.0, min_inclusive=False, max=0.5)
+    relaxed_smoothing: bool = option(True, "fit the masses with every particle's h relaxed "
+                                     "to N_N by the hydro scheme's own rule, the h the "
+                                     "evolution keeps (false: the paper's one constant h, "
+                                     "which the first steps then change)")
 
     def validate(self):
         from cfframe.errors import OptionError
@@ -112,7 +116,8 @@ def build_irrotational_binary(options: IrrotationalBinaryOptions,
         raise SceneError("[initial_data] irrotational_binary: needs the scene's hydro scheme")
     lat, labels = binary_particles(qe, hydro=components.hydro, symmetry=components.symmetry,
                                    particles_per_star=options.particles,
-                                   neighbours=options.neighbours, tolerance=options.tolerance)
+                                   neighbours=options.neighbours, tolerance=options.tolerance,
+                                   relaxed_smoothing=options.relaxed_smoothing)
     summ = qe.summary()
     info = {f"qe_{k}": v for k, v in summ.items() if isinstance(v, (int, float, str))}
     info.update({"chirp_mass": mch, "separation_over_chirp_mass": summ["separation"] / mch,

@@ -1,8 +1,9 @@
 """SPH particles from a quasi-equilibrium binary (paper Sec. III A), and how well the
 particles' own first field solve reproduces the QE fields.
 
-:func:`binary_particles`: one HCP lattice of constant spacing and smoothing length over a
-box holding both stars (z >= 0 under equatorial symmetry), sites kept where the QE
+:func:`binary_particles`: one HCP lattice of constant spacing over a box holding both stars
+(smoothing lengths relaxed to the neighbour number by the scheme's own rule, or the paper's
+constant h) (z >= 0 under equatorial symmetry), sites kept where the QE
 rho_* is positive, masses iterated until the SPH density matches rho_* to ``tolerance``
 of the central value (:func:`cfframe.initial_data.lattice.build_lattice`, the scheme's own
 density sum), ``u~_i`` the QE specific momentum at each site (``d_i Psi`` for an
@@ -28,8 +29,15 @@ __all__ = ["binary_particles", "particle_field_differences"]
 
 def binary_particles(qe: QEBinary, *, hydro, symmetry: str = "equatorial",
                      particles_per_star: int = 2000, neighbours: float = 50.0,
-                     tolerance: float = 0.0025) -> tuple[LatticeResult, np.ndarray]:
-    """The lattice (module docstring) and the star label (0, 1) of every particle."""
+                     tolerance: float = 0.0025, relaxed_smoothing: bool = True
+                     ) -> tuple[LatticeResult, np.ndarray]:
+    """The lattice (module docstring) and the star label (0, 1) of every particle.
+
+    ``relaxed_smoothing``: fit the masses with h relaxed to ``neighbours`` by the scheme's
+    own rule (``build_lattice(adapt_smoothing=True)``), the h the evolution keeps; False
+    gives the paper's constant h, which the scheme's relaxation shrinks by ~10 % in the
+    interior over the first steps (for ``sph`` with 50 neighbours), so the fitted masses
+    are out of equilibrium from the start (docs/binary-runs.md)."""
     lo = np.full(3, np.inf)
     hi = np.full(3, -np.inf)
     for s in qe.stars:
@@ -48,7 +56,8 @@ def binary_particles(qe: QEBinary, *, hydro, symmetry: str = "equatorial",
     lat = build_lattice(rho_star, hydro=hydro, bounds=(lo, hi),
                         n_particles=2 * particles_per_star,
                         symmetry=symmetry, n_neighbours=neighbours, u_tilde=u_tilde,
-                        entropy=float(qe.eos.reference_entropy), tolerance=tolerance)
+                        entropy=float(qe.eos.reference_entropy), tolerance=tolerance,
+                        adapt_smoothing=relaxed_smoothing)
     labels = qe.matter(lat.state.positions)["star"]
     if np.any(labels < 0):
         raise ValueError(f"{int(np.sum(labels < 0))} lattice sites lie outside both stars")
