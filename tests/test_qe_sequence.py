@@ -12,7 +12,6 @@ import csv
 import math
 from types import SimpleNamespace
 
-import numpy as np
 import pytest
 
 from cfframe import registry
@@ -40,6 +39,12 @@ def read_csv(path):
     return comments, rows
 
 
+#: the star quadrature of these well-separated configurations (d/M_ch ~ 50): the coarse
+#: azimuth that near contact is too coarse (docs/quasi-equilibrium.md) changes Omega by
+#: 1.1e-5 at d/M_ch = 34 (measured at d = 4), less further out, in half the default's time
+STAR_GRID = "16x10x16"
+
+
 @pytest.fixture(scope="module")
 def cli_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("qe") / "seq"
@@ -47,7 +52,8 @@ def cli_run(tmp_path_factory):
                          "--compactness", "0.14", "--separations",
                          ",".join(map(str, SEPS_MCH)), "--separation-kind", "centers",
                          "--flow", "irrotational", "--mass-ratio", "1", "--resolution", RES,
-                         "--tolerance", str(TOL), "--out", str(out), "--quiet"])
+                         "--tolerance", str(TOL), "--star-grid", STAR_GRID, "--out",
+                         str(out), "--quiet"])
     comments, rows = read_csv(out / "sequence.csv")
     return SimpleNamespace(code=code, out=out, comments=comments, rows=rows)
 
@@ -101,7 +107,8 @@ def test_sequence_continues_with_fewer_iterations_than_from_scratch(cli_run, eos
                          {"symmetry": "equatorial", "n_r": 9, "n_theta": 7, "n_phi": 6})
     qe = solve_binary(eos, (float(second["star1_baryon_mass"]),) * 2,
                       float(second["separation"]), flow="irrotational", field_solver=fs,
-                      tolerance=TOL, max_iterations=200)
+                      tolerance=TOL, max_iterations=200,
+                      grid=tuple(int(v) for v in STAR_GRID.split("x")))
     print(f"second configuration: {continued} iterations continued "
           f"({float(second['wall_time']):.1f} s), {qe.iterations} from scratch "
           f"({qe.wall_time:.1f} s)")
@@ -194,27 +201,3 @@ def test_run_sequence_first_failure_is_a_stopped_row(monkeypatch):
     rows = seq.run_sequence(None, (1.0, 1.0), [6.0, 5.0])
     assert len(rows) == 1 and rows[0]["status"] == "stopped"
     assert math.isnan(rows.last_chi) and rows.converged == []
-
-
-# ----------------------------------------------------------------------------------------
-# E(f) fit and break frequency
-# ----------------------------------------------------------------------------------------
-def test_energy_fit_recovers_eq92_and_its_break_frequency():
-    from cfframe import gw
-
-    mch = 0.11859
-    rel = gw.paper_relations(mch)
-    x = np.linspace(0.0036, 0.0056, 12)                     # d/M_ch ~ 26 .. 19.5
-    eb = rel.energy(x / mch) - 2 ** 1.2 * mch + 1e-3         # constant offset: absorbed
-    fit = seq.energy_fit(x / mch, eb, mch)
-    assert fit.c1 == pytest.approx(gw.PAPER_FIT["e1"], rel=1e-8)
-    assert fit.c2 == pytest.approx(gw.PAPER_FIT["e2"], rel=1e-8)
-    fb = seq.break_frequency(fit, 0.5)
-    newt = gw.newtonian_energy_spectrum(fb / mch, mch)
-    assert -rel.slope(fb / mch) / newt == pytest.approx(0.5, abs=1e-9)
-    assert fb == pytest.approx(0.0054570, rel=1e-4)
-    # the first law gives the same dE/df when J obeys dM = Omega dJ
-    om = np.pi * x / mch
-    jz = np.concatenate([[0.0], np.cumsum(np.diff(eb) / (0.5 * (om[1:] + om[:-1])))])
-    fl = seq.first_law_energy(x / mch, om, jz)
-    assert np.allclose(fl, eb - eb[0], rtol=0, atol=1e-15)

@@ -26,13 +26,15 @@ def test_ov1_quick_fields_stay_exact(tmp_path):
     run, status = _run("ov1", tmp_path)
     assert status == 0, run.message
     h = run.headline
-    t_cmp = [k for k in h if k.startswith("lapse_error_max_t") and not k.endswith("t0")][0]
-    tag = t_cmp.split("_t")[-1]
-    print({k: v for k, v in h.items() if "error" in k})
-    assert float(tag) >= 100.0
+    # time-dependent numbers are records: the time is a field (analysis.json too)
+    cmp = {r["quantity"]: r for r in h["field_errors"] if r["label"] == "compare"}
+    print(h["field_errors"])
+    assert cmp["lapse"]["t"] >= 100.0 and cmp["lapse"]["t_requested"] == 100.0
     # the paper: every particle within 1% at 1e5 particles; the quick preset: 2%
-    assert h[f"lapse_error_max_t{tag}"] < 0.02
-    assert h[f"conformal_factor_error_max_t{tag}"] < 0.02
+    assert cmp["lapse"]["error_max"] < 0.02
+    assert cmp["conformal_factor"]["error_max"] < 0.02
+    # the former flat key still answers
+    assert h[f"lapse_error_max_t{cmp['lapse']['t']:g}"] == cmp["lapse"]["error_max"]
     ts = read_timeseries(run.out_dir)
     # conserved exactly (the sum changes only by round-off as the particles are re-sorted)
     assert np.ptp(ts["baryon_mass"]) / ts["baryon_mass"][0] < 1e-13
@@ -68,8 +70,8 @@ def test_ov3_quick_relaxes_to_the_ov_equilibrium(tmp_path):
     dev = np.abs(ts["rho_star_max"] / exact - 1)
     # overdamped approach (t_relax = 7.9 M0): within 1% from t = 100 on, 0.5% at the end
     assert np.max(dev[ts["t"] >= 100]) < 0.01 and dev[-1] < 5e-3
-    tag = [k for k in h if k.startswith("lapse_error_max_t") and not k.endswith("t0")][0]
-    assert h[tag] < 0.02
+    cmp = {r["quantity"]: r for r in h["field_errors"] if r["label"] == "compare"}
+    assert cmp["lapse"]["error_max"] < 0.02
 
 
 def test_dc10_quick_tracers_then_breakdown_reported(tmp_path):

@@ -15,6 +15,7 @@ import numpy as np
 
 from ..options import option
 from .base import Analysis
+from .headline import Headline, Records, time_record
 from .measures import relative_errors
 
 __all__ = ["DustCollapseAnalysis", "DustCollapseOptions"]
@@ -40,7 +41,8 @@ class DustCollapseAnalysis(Analysis):
     ``k r_s / n`` (k = 1..n); their radius is compared every step with the exact
     ``tracer_radius(t, r0)`` of their own initial radius; the relative error is
     ``|r - r_exact| / r_exact``.  N and A at every particle are compared with the exact
-    fields at the ``field_times``.
+    fields at the ``field_times`` (headline ``field_errors``: records ``{t, t_requested,
+    quantity, error_max, error_rms}``, t the step's time, t_requested the field time).
     """
 
     Options = DustCollapseOptions
@@ -103,11 +105,11 @@ class DustCollapseAnalysis(Analysis):
     def finish(self, run) -> dict[str, Any]:
         exact = self._exact(run)
         t_c, t_s = exact.horizon_times()
-        out: dict[str, Any] = {"horizon_forms_at_centre": float(t_c),
-                               "horizon_encloses_cloud": float(t_s),
-                               "exact_t_max": float(exact.t_max),
-                               "t_reached": float(self.t[-1]) if self.t else 0.0,
-                               "field_solve_failed": bool(run.status == 3)}
+        out = Headline({"horizon_forms_at_centre": float(t_c),
+                        "horizon_encloses_cloud": float(t_s),
+                        "exact_t_max": float(exact.t_max),
+                        "t_reached": float(self.t[-1]) if self.t else 0.0,
+                        "field_solve_failed": bool(run.status == 3)})
         if not self.t:
             return out
         t, r, re = self.tracer_errors(run)
@@ -119,11 +121,17 @@ class DustCollapseAnalysis(Analysis):
         bad = np.flatnonzero(worst > self.options.tolerance)
         out["tracers_within_tolerance_until"] = float(t[bad[0]]) if len(bad) else float(t[-1])
         out["tracer_error_final"] = float(worst[-1])
+        # N, A at the particles against the exact collapse: one record per time and field
+        records = Records()
         for key, snap in self.fields.items():
-            f = exact.fields(np.full(snap["r"].shape, float(snap["t"])), snap["r"])
+            t_snap = float(snap["t"])
+            f = exact.fields(np.full(snap["r"].shape, t_snap), snap["r"])
             for name in ("lapse", "conformal_factor"):
                 e = relative_errors(snap[name], f[name])
-                out[f"{name}_error_max_t{key}"] = e["max"]
+                records.append(time_record(t_snap, t_requested=float(key), quantity=name,
+                                           error_max=e["max"], error_rms=e["rms"]))
+                out.alias(f"{name}_error_max_t{key}", e["max"])   # the former flat key
+        out["field_errors"] = records
         if run.scene.run.figures:
             self._figures(run, exact, t, r, re)
         return out

@@ -1,8 +1,10 @@
 """The ``tov_star`` analysis (runs OV1-OV3, paper Sec. IV A, Figs. 3-4).
 
-N and A at the particles against the exact isotropic OV solution at a comparison time;
-rho_*max(t) against the equilibrium value; optionally the oscillation period of rho_*max(t)
-fitted and printed beside the linear F-mode period of the radial-pulsation solver.
+N and A at the particles against the exact isotropic OV solution at a comparison time
+(headline ``field_errors``: records ``{t, t_requested, label, quantity, error_max,
+error_rms}``, label "initial" or "compare"); rho_*max(t) against the equilibrium value;
+optionally the oscillation period of rho_*max(t) fitted and printed beside the linear
+F-mode period of the radial-pulsation solver.
 Registered by name in cfframe's ``pyproject.toml`` (entry-point group ``cfframe.analyses``),
 as a third-party analysis would be.
 """
@@ -17,6 +19,7 @@ import numpy as np
 from ..options import option
 from ..records import Symmetry
 from .base import Analysis
+from .headline import Headline, Records, time_record
 from .measures import fit_oscillation_period, relative_errors
 
 __all__ = ["TOVStarAnalysis", "TOVStarOptions"]
@@ -69,18 +72,26 @@ class TOVStarAnalysis(Analysis):
         star = self._star(run)
         ts = run.timeseries.arrays()
         exact_rho_star_c = float(star.profile(np.zeros(1))["rho_star"][0])
-        out: dict[str, Any] = {"exact_central_rho_star": exact_rho_star_c,
-                               "exact_central_rho": float(star.central_density),
-                               "baryon_mass": float(star.baryon_mass),
-                               "adm_mass": float(star.adm_mass)}
+        out = Headline({"exact_central_rho_star": exact_rho_star_c,
+                        "exact_central_rho": float(star.central_density),
+                        "baryon_mass": float(star.baryon_mass),
+                        "adm_mass": float(star.adm_mass)})
         out["particles_baryon_mass"] = float(ts["baryon_mass"][-1])
         out["particles_adm_mass_sph"] = float(ts["adm_mass_sph"][-1])
-        for snap in self.snapshots.values():
+        # N, A at the particles against the exact OV star: one record per time and field
+        records = Records()
+        requested = {"initial": 0.0, "compare": float(self.options.compare_time)}
+        for label, snap in self.snapshots.items():
             prof = star.profile(snap["r"])
+            t = float(snap["t"])
             for f in ("lapse", "conformal_factor"):
                 e = relative_errors(snap[f], prof[f])
-                out[f"{f}_error_max_t{float(snap['t']):g}"] = e["max"]
-                out[f"{f}_error_rms_t{float(snap['t']):g}"] = e["rms"]
+                records.append(time_record(t, t_requested=requested.get(label, t),
+                                           label=label, quantity=f, error_max=e["max"],
+                                           error_rms=e["rms"]))
+                out.alias(f"{f}_error_max_t{t:g}", e["max"])   # the former flat keys
+                out.alias(f"{f}_error_rms_t{t:g}", e["rms"])
+        out["field_errors"] = records
         rho_max = ts["rho_star_max"]
         out["rho_star_max_initial"] = float(rho_max[0])
         out["rho_star_max_final"] = float(rho_max[-1])

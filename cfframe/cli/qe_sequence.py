@@ -32,6 +32,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import EXIT_BAD_INPUT, EXIT_FIELD_SOLVE, EXIT_OK
+from ..gw.sequence_energy import BREAK_FRACTION
 
 __all__ = ["add_parser", "run", "parse_separations", "parse_resolution", "write_csv",
            "write_figures", "sequence_numbers", "CSV_COLUMNS"]
@@ -65,12 +66,15 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                     "corotating")
     sp.add_argument("--resolution", default="17x13x12", metavar="NRxNTHxNPHI",
                     help="spectral points per domain (default 17x13x12, the paper's)")
+    sp.add_argument("--star-grid", default=None, metavar="NRxNMUxNPHI",
+                    help="each star's surface-fitted quadrature (default: from Psi's "
+                         "degree, 16x10x36; docs/quasi-equilibrium.md)")
     sp.add_argument("--tolerance", type=float, default=1e-7,
                     help="relative change of the enthalpy between iterations at which a "
                          "configuration has converged (default 1e-7)")
     sp.add_argument("--max-iterations", type=int, default=200,
                     help="iterations per configuration (default 200)")
-    sp.add_argument("--break-fraction", type=float, default=0.5, metavar="F",
+    sp.add_argument("--break-fraction", type=float, default=BREAK_FRACTION, metavar="F",
                     help="break frequency: where dE/df falls to F of the Newtonian value "
                          "(default 0.5)")
     sp.add_argument("--ns-mass", type=float, default=1.4, metavar="MSUN",
@@ -120,14 +124,15 @@ def parse_separations(text: str) -> list[float]:
     return vals
 
 
-def parse_resolution(text: str) -> tuple[int, int, int]:
-    """``"9x7x6"`` -> (9, 7, 6); ValueError with one line."""
+def parse_resolution(text: str, option: str = "--resolution") -> tuple[int, int, int]:
+    """``"9x7x6"`` -> (9, 7, 6); ValueError with one line naming ``option``."""
     try:
         n = tuple(int(p) for p in str(text).lower().split("x"))
         if len(n) != 3 or min(n) < 1:
             raise ValueError
     except ValueError:
-        raise ValueError(f"--resolution {text!r}: expected NRxNTHETAxNPHI, e.g. 17x13x12"
+        example = "17x13x12" if option == "--resolution" else "16x10x36"
+        raise ValueError(f"{option} {text!r}: expected three counts AxBxC, e.g. {example}"
                          ) from None
     return n  # type: ignore[return-value]
 
@@ -194,7 +199,7 @@ def write_csv(rows, path, chirp_mass: float, header: dict | None = None,
               hz_per_inverse_mch: float | None = None) -> Path:
     """``sequence.csv``: ``#`` lines (units, ``header`` items), then one row per
     configuration (a stopped row last, with its reason)."""
-    from ..initial_data.quasi_equilibrium import sequence as seq
+    from ..gw import sequence_energy as se
 
     mch = float(chirp_mass)
     conv = [r for r in rows if r.get("status") == "converged"]
@@ -202,9 +207,9 @@ def write_csv(rows, path, chirp_mass: float, header: dict | None = None,
     f = om / math.pi
     eb = np.array([r["binding_energy"] for r in conv])
     jz = np.array([r["angular_momentum"] for r in conv])
-    slope = seq.sequence_energy_slope(f, eb) / mch ** 2
-    fl_e = seq.first_law_energy(f, om, jz) / mch
-    fl_slope = seq.first_law_slope(f, om, jz) / mch ** 2
+    slope = se.sequence_energy_slope(f, eb) / mch ** 2
+    fl_e = se.first_law_energy(f, om, jz) / mch
+    fl_slope = se.first_law_slope(f, om, jz) / mch ** 2
     newt = np.pi ** (2 / 3) / 3.0 * (f * mch) ** (-1 / 3) if f.size else f
     path = Path(path)
     lines = [
@@ -254,13 +259,13 @@ def write_csv(rows, path, chirp_mass: float, header: dict | None = None,
 # ----------------------------------------------------------------------------------------
 # figures
 # ----------------------------------------------------------------------------------------
-def sequence_numbers(rows, chirp_mass: float, break_fraction: float = 0.5
+def sequence_numbers(rows, chirp_mass: float, break_fraction: float = BREAK_FRACTION
                      ) -> tuple[dict, dict]:
-    """The E(f) fits (:func:`~cfframe.initial_data.quasi_equilibrium.sequence.energy_fit`,
+    """The E(f) fits (:func:`~cfframe.gw.sequence_energy.energy_fit`,
     free constant) of E_b = M_ADM - M1 - M2 ("energy") and of the first-law energy
     ("first_law"), and their break frequencies: (fits, numbers); both empty below 3
     converged configurations."""
-    from ..initial_data.quasi_equilibrium import sequence as seq
+    from ..gw import sequence_energy as se
 
     mch = float(chirp_mass)
     conv = [r for r in rows if r.get("status") == "converged"]
@@ -271,10 +276,10 @@ def sequence_numbers(rows, chirp_mass: float, break_fraction: float = 0.5
     om = np.array([r["omega"] for r in conv])
     f = om / math.pi
     eb = np.array([r["binding_energy"] for r in conv])
-    fl = seq.first_law_energy(f, om, np.array([r["angular_momentum"] for r in conv]))
+    fl = se.first_law_energy(f, om, np.array([r["angular_momentum"] for r in conv]))
     for key, e in (("energy", eb), ("first_law", fl)):
-        fit = fits[key] = seq.energy_fit(f, e, mch)
-        fb = seq.break_frequency(fit, break_fraction)
+        fit = fits[key] = se.energy_fit(f, e, mch)
+        fb = se.break_frequency(fit, break_fraction)
         inside = bool(math.isfinite(fb) and f.min() * mch <= fb <= f.max() * mch)
         info.update({f"{key}_fit_c0": fit.c0, f"{key}_fit_c1": fit.c1,
                      f"{key}_fit_c2": fit.c2, f"{key}_fit_rms": fit.rms,
@@ -283,7 +288,7 @@ def sequence_numbers(rows, chirp_mass: float, break_fraction: float = 0.5
     return fits, info
 
 
-def write_figures(rows, out_dir, chirp_mass: float, *, break_fraction: float = 0.5,
+def write_figures(rows, out_dir, chirp_mass: float, *, break_fraction: float = BREAK_FRACTION,
                   title: str = "") -> tuple[list[Path], dict]:
     """The three figures; returns (paths, :func:`sequence_numbers`' numbers)."""
     import matplotlib
@@ -291,7 +296,7 @@ def write_figures(rows, out_dir, chirp_mass: float, *, break_fraction: float = 0
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from ..initial_data.quasi_equilibrium import sequence as seq
+    from ..gw import sequence_energy as se
 
     mch = float(chirp_mass)
     conv = [r for r in rows if r.get("status") == "converged"]
@@ -344,7 +349,7 @@ def write_figures(rows, out_dir, chirp_mass: float, *, break_fraction: float = 0
     fig, axes = plt.subplots(2, 1, sharex=True, figsize=(6.5, 7.5))
     lo, hi = 0.9 * f.min(), 1.1 * f.max()
     xs = np.linspace(lo, hi, 300)
-    fl = seq.first_law_energy(f / mch, om / mch, jz * mch ** 2) / mch
+    fl = se.first_law_energy(f / mch, om / mch, jz * mch ** 2) / mch
     fits, info = sequence_numbers(rows, mch, break_fraction)
     ax = axes[0]
     ax.plot(f, eb, "o", ms=4, color="C0", label=r"sequence: $M_{ADM} - M_1 - M_2$")
@@ -356,7 +361,7 @@ def write_figures(rows, out_dir, chirp_mass: float, *, break_fraction: float = 0
                 lw=0.8, label="fit (first law)")
     ax.plot(xs, -0.5 * np.pi ** (2 / 3) * xs ** (2 / 3), "k--", lw=0.8,
             label="Newtonian (Eq. 90)")
-    ax.plot(xs, seq.pn1_binding_energy(xs / mch, m1, m2) / mch, "k:", lw=0.8,
+    ax.plot(xs, se.pn1_binding_energy(xs / mch, m1, m2) / mch, "k:", lw=0.8,
             label="1PN point masses")
     if "energy" in fits:
         ax.plot(xs, fits["energy"].binding_energy(xs), "C0-", lw=0.8,
@@ -366,12 +371,12 @@ def write_figures(rows, out_dir, chirp_mass: float, *, break_fraction: float = 0
     ax = axes[1]
     newt = np.pi ** (2 / 3) / 3.0 * xs ** (-1 / 3)
     if f.size >= 2:
-        ax.plot(f, seq.sequence_energy_slope(f / mch, eb * mch) / mch ** 2, "o", ms=4,
+        ax.plot(f, se.sequence_energy_slope(f / mch, eb * mch) / mch ** 2, "o", ms=4,
                 color="C0", label=r"$-dE_b/df$ (finite differences)")
-        ax.plot(f, seq.first_law_slope(f / mch, om / mch, jz * mch ** 2) / mch ** 2, "s",
+        ax.plot(f, se.first_law_slope(f / mch, om / mch, jz * mch ** 2) / mch ** 2, "s",
                 ms=3, mfc="none", color="C2", label=r"$-\Omega\,dJ/df$ (first law)")
     ax.plot(xs, newt, "k--", lw=0.8, label="Newtonian (Eq. 91)")
-    ax.plot(xs, seq.pn1_energy_slope(xs / mch, m1, m2) / mch ** 2, "k:", lw=0.8,
+    ax.plot(xs, se.pn1_energy_slope(xs / mch, m1, m2) / mch ** 2, "k:", lw=0.8,
             label="1PN point masses")
     ax.plot(xs, break_fraction * newt, color="0.6", lw=0.6,
             label=f"{break_fraction:g} x Newtonian")
@@ -420,6 +425,8 @@ def run(args) -> int:
     try:
         seps_mch = parse_separations(args.separations)
         res = parse_resolution(args.resolution)
+        grid = None if args.star_grid is None else parse_resolution(args.star_grid,
+                                                                     "--star-grid")
         eos_opts = _eos_options(args)
     except ValueError as exc:
         return _fail(str(exc))
@@ -469,6 +476,7 @@ def run(args) -> int:
               "isolated_adm_masses": f"{m1!r} {m2!r}",
               "separation_kind": args.separation_kind,
               "resolution": "x".join(map(str, res)), "tolerance": args.tolerance,
+              "star_grid": "default" if grid is None else "x".join(map(str, grid)),
               "f_gw_Hz": f"for star 1 of {args.ns_mass:g} M_sun"}
     title = (f"{args.eos} {' '.join(f'{k}={v}' for k, v in eos_opts.items())}, "
              f"M/R = {args.compactness:g}, q = {args.mass_ratio:g}, {args.flow}, "
@@ -503,7 +511,7 @@ def run(args) -> int:
         rows = seq.run_sequence(eos, mb, seps, flow=args.flow, field_solver=fs,
                                 separation_kind=args.separation_kind, progress=progress,
                                 on_configuration=on_configuration,
-                                tolerance=args.tolerance,
+                                tolerance=args.tolerance, grid=grid,
                                 max_iterations=args.max_iterations)
     finally:
         if bar is not None:

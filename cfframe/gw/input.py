@@ -9,7 +9,8 @@ them under their former names ``TimeSeries`` and ``read_timeseries``, which are 
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import json
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -36,6 +37,8 @@ class GWInput:
     omega: np.ndarray | None
     units: Units
     attrs: dict[str, Any]
+    #: the run's ``/Provenance`` initial-data record (kind, options, info), {} if absent
+    initial_data: dict[str, Any] = field(default_factory=dict)
 
 
 def read_gw_input(path) -> GWInput:
@@ -63,6 +66,15 @@ def read_gw_input(path) -> GWInput:
         om = np.asarray(h5["omega"][...], dtype=float) if "omega" in h5 else None
         attrs = {k: (v.item() if hasattr(v, "item") and np.ndim(v) == 0 else v)
                  for k, v in h5.attrs.items()}
+        initial_data: dict[str, Any] = {}
+        prov = h5.get("Provenance")
+        if prov is not None and "initial_data" in prov.attrs:
+            try:
+                raw = prov.attrs["initial_data"]
+                initial_data = json.loads(raw.decode() if isinstance(raw, bytes) else raw) or {}
+            except (TypeError, ValueError):
+                initial_data = {}
     if "UnitMass_in_Msun" not in attrs:
         raise ValueError(f"{path}: no root attribute 'UnitMass_in_Msun' (the unit system)")
-    return GWInput(path, t, qd, q, om, Units(float(attrs["UnitMass_in_Msun"])), attrs)
+    return GWInput(path, t, qd, q, om, Units(float(attrs["UnitMass_in_Msun"])), attrs,
+                   initial_data if isinstance(initial_data, dict) else {})

@@ -21,11 +21,16 @@ from .spectrum import energy_spectrum
 from .stencils import _check_times, time_derivative
 from .strain import Strain, strain
 
-__all__ = ["MIN_SPECTRUM_SAMPLES", "GWSpectrum", "gw_spectrum"]
+__all__ = ["MIN_SPECTRUM_SAMPLES", "PART_INSPIRAL", "PART_CALCULATED", "PART_RINGDOWN",
+           "PART_NAMES", "GWSpectrum", "gw_spectrum"]
 
 
 #: Fewest samples of dQ/dt for which a spectrum is attempted.
 MIN_SPECTRUM_SAMPLES = 16
+
+#: the codes of ``GWSpectrum.signal_part``: which part of the assembled signal a sample is
+PART_INSPIRAL, PART_CALCULATED, PART_RINGDOWN = 0, 1, 2
+PART_NAMES = ("inspiral", "calculated", "ringdown")
 
 
 @dataclass
@@ -37,7 +42,14 @@ class GWSpectrum:
     de_df_calculated, de_df_inspiral : the spectra of its two parts alone (Fig. 19 dotted)
     signal_t, signal_q2 : the assembled uniform series (precursor, run, ringdown; tapered)
     energy_parseval : int_0^fmax dE/df df;  energy_luminosity : int L dt of the same signal
+    precursor : the attached inspiral (None without one)
     info : matching and tail parameters (t_match, f_match, kappa, f_ringdown, ...)
+    signal_part : (n,) int8, per sample of the assembled series: PART_INSPIRAL (0, the
+        attached precursor, t < t_match), PART_CALCULATED (1, the run, resampled) or
+        PART_RINGDOWN (2, the damped tail after the last sample)
+    calculated_t, calculated_q2 : the calculated signal alone (every sample of the run, not
+        tapered, no ends) resampled by the same cubic spline onto the same uniform grid
+        (the grid points in [t[0], t[-1]])
     """
 
     strain: Strain
@@ -51,6 +63,9 @@ class GWSpectrum:
     energy_luminosity: float
     precursor: Precursor | None
     info: dict[str, Any]
+    signal_part: np.ndarray | None = None
+    calculated_t: np.ndarray | None = None
+    calculated_q2: np.ndarray | None = None
 
 
 def gw_spectrum(t, quadrupole_dot, *, relations: InspiralRelations | None = None,
@@ -130,8 +145,11 @@ def gw_spectrum(t, quadrupole_dot, *, relations: InspiralRelations | None = None
                          f"(more than {max_samples}): raise f_start or sample_step")
     tu = t_match + dt * np.arange(k0, k1 + 1)
     q2u = np.zeros((tu.size, 3, 3))
-    part_pre = tu < t_match
-    part_run = (tu >= t_match) & (tu <= t[-1])
+    # without a precursor the calculated signal starts at the first sample, whatever the
+    # matching time (before, samples in [t[0], t_match) were left at zero: a jump)
+    t_calc = t_match if precursor is not None else float(t[0])
+    part_pre = tu < t_calc
+    part_run = (tu >= t_calc) & (tu <= t[-1])
     part_end = tu > t[-1]
     if precursor is not None and part_pre.any():
         q2u[part_pre] = precursor.q2_at(np.maximum(tu[part_pre], precursor.t_start))
@@ -154,6 +172,16 @@ def gw_spectrum(t, quadrupole_dot, *, relations: InspiralRelations | None = None
     q2u *= taper[:, None, None]
     info["taper_width"] = width
 
+    part = np.full(tu.size, PART_CALCULATED, dtype=np.int8)
+    part[part_pre] = PART_INSPIRAL
+    part[part_end] = PART_RINGDOWN
+    # the calculated signal alone, on the same grid: every sample of the run
+    c0 = int(np.ceil((t[0] - t_match) / dt - 1e-9))
+    c1 = int(np.floor((t[-1] - t_match) / dt + 1e-9))
+    tc = t_match + dt * np.arange(c0, c1 + 1)
+    tc = tc[(tc >= t[0]) & (tc <= t[-1])]
+    qc = CubicSpline(t, st.quadrupole_ddot, axis=0)(tc)
+
     f, de_df, _ = energy_spectrum(dt, q2u)
     pre_only = q2u * part_pre[:, None, None]
     _, de_df_calc, _ = energy_spectrum(dt, q2u - pre_only)
@@ -164,7 +192,7 @@ def gw_spectrum(t, quadrupole_dot, *, relations: InspiralRelations | None = None
     e_lum = float(np.sum(lum) * dt - 0.5 * (lum[0] + lum[-1]) * dt)
     info.update(energy_parseval=e_parseval, energy_luminosity=e_lum)
     return GWSpectrum(st, f, de_df, de_df_calc, de_df_pre, tu, q2u, e_parseval, e_lum,
-                      precursor, info)
+                      precursor, info, part, tc, qc)
 
 
 def _first_frequency(t, hp, hx, window_cycles) -> float | None:

@@ -70,6 +70,14 @@ def main(fem_dir: str, spectral_dir: str) -> None:
 
 
 def _by_quantity(analysis):
+    if isinstance(analysis.get("field_errors"), list):  # records: the time is a field
+        out = {k: (k, v) for k, v in analysis.items() if not isinstance(v, list)}
+        for r in analysis["field_errors"]:
+            when = "_t_compare" if r.get("label") == "compare" else "_t0"
+            for f in ("max", "rms"):
+                name = f"{r['quantity']}_error_{f}"
+                out[name + when] = (f"{name}_t{r['t']:g}", r[f"error_{f}"])
+        return out
     out = {}
     for key, v in analysis.items():
         head, _, tail = key.rpartition("_t")
