@@ -47,8 +47,10 @@ def test_run_writes_gadget_snapshots_timeseries_checkpoint(standin, tmp_path):
         prov = f["Provenance"].attrs
         assert "[hydro]" in prov["scene_toml"]
         assert '"standin"' in prov["components"] and "cfframe" in prov["versions"]
-        assert f["Units"].attrs["UnitSystem"] == "G=c=1"
-        assert f["Units"].attrs["UnitLength_in_km"] > 0
+        # snapshots carry cfframe's units as root attributes (SWIFT readers allow only
+        # SWIFT's five in /Units, docs/output.md)
+        assert f.attrs["UnitSystem"] == "G=c=1"
+        assert f.attrs["UnitLength_in_km"] > 0
     ts = read_timeseries(out)
     assert len(ts["t"]) == 41 and ts["t"][-1] == pytest.approx(2.0)
     for key in ("t", "dt", "baryon_mass", "adm_mass_sph", "adm_mass_surface",
