@@ -10,25 +10,40 @@ initial-data builders (``cfframe.initial_data``, ``[initial_data] kind = "tov"``
 ``[analysis] kind = "tov_star"``; see :mod:`cfframe.analyses`).  They are discovered,
 listed and loaded by the same code (:func:`available`, :func:`plugin_info`,
 :func:`load_object`); their own modules check what they load.
+
+A broken third-party distribution disables only itself: a component entry point that
+fails to import, or names something that is not a usable component of its seam (not a
+subclass, abstract methods left unimplemented), raises
+:class:`~cfframe.errors.PluginLoadError` (one line naming the distribution and the entry
+point) when a scene selects it, and nothing before; a lifecycle hook plugin (group
+``cfframe``) that fails to import or to validate (a misspelled hook) is skipped with a
+warning naming it, and the run goes on with the others.  :func:`check_plugins` loads every
+entry point and reports what fails (``cfframe plugins`` shows it).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import importlib
 import importlib.metadata as md
+import inspect
+import logging
 from dataclasses import dataclass
 from typing import Any
 
 import pluggy
 
-from .errors import OptionError, PluginNotFoundError
+from .errors import OptionError, PluginLoadError, PluginNotFoundError
 from .interfaces import BackReaction, Component, EquationOfState, FieldSolver, HydroScheme
 from .options import build_options
 
 __all__ = ["GROUPS", "KIND_CLASSES", "EXTENSION_KINDS", "PluginInfo", "available",
-           "plugin_info", "load", "load_object", "extension_names", "find_extension", "create",
-           "plugin_manager", "reset_caches", "lazy_exports"]
+           "plugin_info", "hook_plugin_info", "check_plugins", "hook_failures", "load",
+           "load_object", "extension_names", "find_extension", "create", "plugin_manager",
+           "reset_caches", "lazy_exports", "HOOK_GROUP"]
+
+log = logging.getLogger("cfframe.registry")
 
 #: kind -> entry-point group
 GROUPS: dict[str, str] = {
@@ -60,10 +75,45 @@ class PluginInfo:
     value: str
     distribution: str
     version: str
+    error: str | None = None  # why it cannot be loaded (check_plugins), None if it can
 
     def as_dict(self) -> dict[str, str]:
-        return {"kind": self.kind, "group": self.group, "name": self.name, "object": self.value,
-                "distribution": self.distribution, "version": self.version}
+        d = {"kind": self.kind, "group": self.group, "name": self.name, "object": self.value,
+             "distribution": self.distribution, "version": self.version}
+        if self.error is not None:
+            d["error"] = self.error
+        return d
+
+
+@functools.cache
+def _dist(ep: md.EntryPoint) -> tuple[str, str]:
+    """(name, version) of the distribution of an entry point (cached: reading the
+    metadata costs a few milliseconds each time)."""
+    dist = getattr(ep, "dist", None)
+    if dist is None:
+        return "?", "?"
+    try:
+        return dist.metadata["Name"] or "?", dist.version or "?"
+    except Exception:  # noqa: BLE001 - broken metadata: only for messages
+        return "?", "?"
+
+
+def _first_line(exc: BaseException) -> str:
+    text = str(exc).strip().splitlines()
+    return f"{type(exc).__name__}: {text[0]}" if text else type(exc).__name__
+
+
+def _origin(group: str, name: str, ep: md.EntryPoint) -> str:
+    dist, version = _dist(ep)
+    return f"entry point {group}:{name} = {ep.value!r} of the distribution {dist} {version}"
+
+
+def _load_error(kind: str, name: str, ep: md.EntryPoint, why: str) -> PluginLoadError:
+    dist, _ = _dist(ep)
+    exc = PluginLoadError(f"{kind} {name!r} cannot be used: {_origin(GROUPS[kind], name, ep)}"
+                          f" {why}; fix or uninstall {dist}, or choose another {kind}")
+    exc.reason = why
+    return exc
 
 
 def _check_kind(kind: str) -> str:
@@ -83,6 +133,7 @@ def _entry_points(group: str) -> dict[str, md.EntryPoint]:
 def reset_caches() -> None:
     """Forget discovered entry points (after installing a plugin at run time, in tests)."""
     _entry_points.cache_clear()
+    _dist.cache_clear()
     load.cache_clear()
     load_object.cache_clear()
     _plugin_manager.cache_clear()
@@ -94,28 +145,69 @@ def available(kind: str) -> list[str]:
 
 
 def plugin_info(kind: str | None = None) -> list[PluginInfo]:
-    """Group, name, distribution and version of every installed component."""
+    """Group, name, distribution and version of every installed component (nothing is
+    imported: :func:`check_plugins` adds whether each loads)."""
     kinds = [kind] if kind else list(GROUPS)
     out = []
     for k in kinds:
         group = GROUPS[_check_kind(k)]
         for name, ep in sorted(_entry_points(group).items()):
-            dist = getattr(ep, "dist", None)
-            out.append(PluginInfo(k, group, name, ep.value,
-                                  dist.metadata["Name"] if dist else "?",
-                                  dist.version if dist else "?"))
+            out.append(PluginInfo(k, group, name, ep.value, *_dist(ep)))
     return out
+
+
+def hook_plugin_info() -> list[PluginInfo]:
+    """The lifecycle hook plugins (group ``cfframe``), kind ``"hook"``, each with the
+    error that made the plugin manager skip it (None for the loaded ones)."""
+    _plugin_manager()
+    failed = {f.name: f.error for f in _HOOK_FAILURES}
+    out = []
+    for name, ep in sorted(_entry_points(HOOK_GROUP).items()):
+        out.append(PluginInfo("hook", HOOK_GROUP, name, ep.value, *_dist(ep),
+                              error=failed.get(name)))
+    return out
+
+
+def hook_failures() -> list[PluginInfo]:
+    """The hook plugins skipped because they fail to import or to validate."""
+    _plugin_manager()
+    return list(_HOOK_FAILURES)
+
+
+def check_plugins() -> list[PluginInfo]:
+    """Every installed entry point (components, initial-data kinds, analyses, hooks), each
+    loaded and checked; ``error`` says why one cannot be used (None: it can)."""
+    out = []
+    for info in plugin_info():
+        error = None
+        try:
+            if info.kind in EXTENSION_KINDS:
+                load_object(info.kind, info.name)
+            else:
+                load(info.kind, info.name)
+        except PluginLoadError as exc:
+            error = getattr(exc, "reason", None) or str(exc)
+        except Exception as exc:  # noqa: BLE001 - reported, not raised
+            error = _first_line(exc)
+        out.append(PluginInfo(**{**info.__dict__, "error": error}))
+    return out + hook_plugin_info()
 
 
 @functools.cache
 def load_object(kind: str, name: str) -> Any:
     """The object the entry point ``name`` in ``kind``'s group points to (not checked:
-    :func:`load` checks components, the extension kinds' modules check theirs)."""
+    :func:`load` checks components, the extension kinds' modules check theirs).  An entry
+    point that fails to import raises :class:`~cfframe.errors.PluginLoadError` naming the
+    distribution."""
     eps = _entry_points(GROUPS[_check_kind(kind)])
     if name not in eps:
         installed = ", ".join(sorted(eps)) or "(none installed)"
         raise PluginNotFoundError(f"unknown {kind} {name!r}; installed: {installed}")
-    return eps[name].load()
+    try:
+        return eps[name].load()
+    except Exception as exc:  # noqa: BLE001 - any import failure of a third party
+        raise _load_error(kind, name, eps[name], f"fails to load ({_first_line(exc)})") \
+            from exc
 
 
 def extension_names(kind: str, local: dict[str, Any]) -> list[str]:
@@ -153,8 +245,17 @@ def load(kind: str, name: str) -> type[Component]:
     cls = load_object(kind, name)
     base = KIND_CLASSES[kind]
     if not (isinstance(cls, type) and issubclass(cls, base)):
-        raise TypeError(f"entry point {group}:{name} -> {eps[name].value} is not a "
-                        f"{base.__name__} subclass")
+        raise _load_error(kind, name, eps[name], f"names {cls!r}, not a subclass of "
+                          f"cfframe.interfaces.{base.__name__}")
+    if inspect.isabstract(cls):
+        missing = ", ".join(sorted(getattr(cls, "__abstractmethods__", ())))
+        raise _load_error(kind, name, eps[name], f"names the class {cls.__qualname__}, "
+                          f"which does not implement {missing} (abstract methods of "
+                          f"{base.__name__})")
+    opts = getattr(cls, "Options", None)
+    if not (isinstance(opts, type) and dataclasses.is_dataclass(opts)):
+        raise _load_error(kind, name, eps[name], f"names the class {cls.__qualname__}, "
+                          "whose Options is not a dataclass")
     cls.entry_point_name = name
     return cls
 
@@ -173,14 +274,35 @@ def create(kind: str, name: str, /, options: dict[str, Any] | None = None, *,
 # ----------------------------------------------------------------------------------------
 # pluggy: the run lifecycle
 # ----------------------------------------------------------------------------------------
+_HOOK_FAILURES: list[PluginInfo] = []
+
+
 @functools.cache
 def _plugin_manager() -> pluggy.PluginManager:
+    """Every ``cfframe`` entry point registered one by one: one that fails to import, to
+    register (a hook with the wrong arguments) or to validate (a hook no spec knows, i.e.
+    a misspelled name) is skipped with a warning naming its distribution."""
     from . import hookspecs
 
     pm = pluggy.PluginManager(HOOK_GROUP)
     pm.add_hookspecs(hookspecs)
-    pm.load_setuptools_entrypoints(HOOK_GROUP)
-    pm.check_pending()
+    _HOOK_FAILURES.clear()
+    for name, ep in sorted(_entry_points(HOOK_GROUP).items()):
+        if pm.get_plugin(name) is not None or pm.is_blocked(name):
+            continue
+        plugin = None
+        try:
+            plugin = ep.load()
+            pm.register(plugin, name=name)
+            pm.check_pending()
+        except Exception as exc:  # noqa: BLE001 - a broken third party must not stop runs
+            if plugin is not None and pm.is_registered(plugin):
+                pm.unregister(plugin)
+            why = _first_line(exc)
+            _HOOK_FAILURES.append(PluginInfo("hook", HOOK_GROUP, name, ep.value, *_dist(ep),
+                                             error=why))
+            log.warning("skipped the hook plugin %s: %s (fix or uninstall %s)",
+                        _origin(HOOK_GROUP, name, ep), why, _dist(ep)[0])
     return pm
 
 

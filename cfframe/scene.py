@@ -61,8 +61,9 @@ from .layout import LayoutOptions
 from .options import build_options, option, options_to_dict
 
 __all__ = ["Scene", "ComponentSpec", "RunOptions", "load_scene", "builtin_scenes",
+           "builtin_scene_path",
            "parse_override", "apply_overrides", "SECTIONS", "PRESETS", "RESUME_SAFE_RUN_KEYS",
-           "dumps_toml", "dumps_value", "MAX_DEPTH"]
+           "dumps_toml", "dumps_value", "MAX_DEPTH", "check_combinations"]
 
 #: component section -> registry kind
 COMPONENT_SECTIONS: dict[str, str] = {
@@ -85,7 +86,7 @@ MAX_DEPTH = 32
 #: ``[run]`` (symmetry, dt_max, dt_fixed, mass_unit_msun) or outside it, must match the
 #: checkpoint.
 RESUME_SAFE_RUN_KEYS = ("t_end", "max_steps", "output_every", "checkpoint_every", "figures",
-                        "dt_fixed_over_cfl", "threads")
+                        "dt_fixed_over_cfl", "threads", "snapshot_images")
 
 
 @dataclass(frozen=True)
@@ -117,11 +118,35 @@ class RunOptions:
     mass_unit_msun: float = option(1.0, "the code mass unit in solar masses (for output units)",
                                    min=0.0, min_inclusive=False)
     figures: bool = option(True, "write the scene's standard figures (PNG) at the end")
+    snapshot_images: str = option("full", "under equatorial or spherical symmetry, write "
+                                  "the mirrored full star ('full': what SPH readers expect) "
+                                  "or the stored half ('half'); docs/output.md",
+                                  choices=("full", "half"))
 
     def validate(self):
         if self.dt_fixed > self.dt_max:
             raise OptionError(f"dt_fixed = {self.dt_fixed!r}: out of range, must not exceed "
                               f"dt_max = {self.dt_max!r}")
+        _check_mass_unit(self.mass_unit_msun)
+
+
+def _check_mass_unit(msun: float) -> None:
+    """The unit conversions of every output must be finite and non-zero (1e-300 divided
+    by zero, 1e300 overflowed, after the whole set-up)."""
+    import math
+
+    from .units import Units
+
+    try:
+        attrs = Units(msun).as_attrs()
+        ok = all(math.isfinite(v) and v != 0 for v in attrs.values()
+                 if isinstance(v, float))
+    except (ArithmeticError, ValueError):
+        ok = False
+    if not ok:
+        raise OptionError(f"mass_unit_msun = {msun!r}: out of range, the conversions to "
+                          "physical units over- or underflow (a mass unit between 1e-30 and "
+                          "1e30 solar masses works)")
 
 
 @dataclass(frozen=True)
@@ -204,9 +229,25 @@ def builtin_scenes() -> dict[str, str]:
     return out
 
 
+def builtin_scene_path(name: str) -> Path:
+    """The file a built-in scene is read from."""
+    return Path(str(importlib.resources.files("cfframe.scenes").joinpath(f"{name}.toml")))
+
+
+def _is_builtin(name: str) -> bool:
+    if not name or "/" in name or "\\" in name or name.startswith("."):
+        return False
+    return importlib.resources.files("cfframe.scenes").joinpath(f"{name}.toml").is_file()
+
+
 def _read_scene_text(name_or_path: str | Path) -> tuple[str, str]:
     p = Path(name_or_path)
-    if p.suffix == ".toml" or p.exists():
+    # a directory of that name (a run's --out, say) does not hide a built-in scene
+    builtin = p.suffix != ".toml" and not p.is_file() and _is_builtin(str(name_or_path))
+    if not builtin and (p.suffix == ".toml" or p.exists()):
+        if p.is_dir():
+            raise SceneError(f"scene file {str(p)!r} is a directory, not a scene file "
+                             f"(built-in scenes: {', '.join(builtin_scenes())})")
         if not p.is_file():
             raise SceneError(f"scene file {str(p)!r} does not exist")
         try:
@@ -216,9 +257,8 @@ def _read_scene_text(name_or_path: str | Path) -> tuple[str, str]:
                              f"{exc.strerror or exc}") from None
         return _decode(raw, str(p)), str(p)
     name = str(name_or_path)
-    scenes = builtin_scenes()
-    if name not in scenes:
-        listed = ", ".join(scenes) or "(none)"
+    if not _is_builtin(name):
+        listed = ", ".join(builtin_scenes()) or "(none)"
         raise SceneError(f"unknown scene {name!r}; built-in scenes: {listed} "
                          f"(or give a path to a .toml file)")
     return importlib.resources.files("cfframe.scenes").joinpath(f"{name}.toml").read_text(), \
@@ -328,9 +368,74 @@ def _build(text: str, *, source: str, preset: str | None, overrides: tuple[str, 
     if not info.name:
         stem = source.split(":", 1)[1] if source.startswith("builtin:") else Path(source).stem
         info = dataclasses.replace(info, name=stem)
-    return Scene(info=info, initial_data=initial, run=run, analysis=analysis, preset=preset,
-                 source=source, text=text, resolved=resolved, overrides=overrides,
-                 layout=layout, **comps)
+    scene = Scene(info=info, initial_data=initial, run=run, analysis=analysis, preset=preset,
+                  source=source, text=text, resolved=resolved, overrides=overrides,
+                  layout=layout, **comps)
+    check_combinations(scene)
+    return scene
+
+
+# ----------------------------------------------------------------------------------------
+# ranges a single key's declaration cannot say: they depend on another key, the machine,
+# or what the scene's analysis can compare with
+# ----------------------------------------------------------------------------------------
+#: a lower bound of the memory a stored SPH particle takes in a run (positions, momenta,
+#: neighbour lists, the lattice it is cut from, the field sources): a scene that needs more
+#: than the machine has is refused before anything is built (measured: ~2 kB per particle,
+#: ov1 with 300 and 16 000 particles, 217 and 249 MB peak)
+BYTES_PER_PARTICLE = 1024
+#: the fewest stored particles a lattice star can be built from and evolved: with fewer the
+#: layout finds no surface (the density cut leaves no particle inside it)
+MIN_LATTICE_PARTICLES = 20
+#: below this R0 / M the maximal slices of the exact Oppenheimer-Snyder collapse pass
+#: through a minimal surface before the lapse collapses (the ``throat`` end of
+#: :class:`cfframe.exact.oppenheimer_snyder.OppenheimerSnyder`); above it, no check needed
+_OS_COMPACT_BELOW = 4.5
+
+
+def _physical_memory() -> int | None:
+    import os
+
+    try:
+        return int(os.sysconf("SC_PHYS_PAGES")) * int(os.sysconf("SC_PAGE_SIZE"))
+    except (ValueError, OSError, AttributeError):  # pragma: no cover - not POSIX
+        return None
+
+
+def check_combinations(scene: Scene) -> None:
+    """Refuse (one-line :class:`~cfframe.errors.SceneError` naming the key) what every
+    key's own range allows and the run cannot do: a particle count the machine cannot
+    hold or a lattice too small to have a surface, a dust ball too compact for the exact
+    collapse its analysis compares with."""
+    opts = scene.initial_data.options
+    n = getattr(opts, "particles", None)
+    if isinstance(n, int) and not isinstance(n, bool):
+        per = 2 if scene.initial_data.kind in ("tov_pair", "irrotational_binary") else 1
+        mem = _physical_memory()
+        if mem and n * per * BYTES_PER_PARTICLE > mem:
+            raise SceneError(f"[initial_data] particles = {n!r}: needs at least "
+                             f"{n * per * BYTES_PER_PARTICLE / 2**30:.3g} GiB (about "
+                             f"{BYTES_PER_PARTICLE} bytes per particle), more than this "
+                             f"machine's {mem / 2**30:.3g} GiB; give fewer")
+        if scene.initial_data.kind in ("tov", "tov_pair", "dust_ball",
+                                       "irrotational_binary") and n < MIN_LATTICE_PARTICLES:
+            raise SceneError(f"[initial_data] particles = {n!r}: out of range for a lattice "
+                             f"star, allowed [{MIN_LATTICE_PARTICLES}, inf) (with fewer the "
+                             "layout finds no surface)")
+    if scene.analysis is not None and scene.analysis.kind == "dust_collapse" \
+            and scene.initial_data.kind == "dust_ball":
+        m = float(getattr(opts, "adm_mass", 1.0))
+        r0 = float(getattr(opts, "areal_radius", 0.0))
+        if m > 0 and 2 * m < r0 < _OS_COMPACT_BELOW * m:
+            from .exact.oppenheimer_snyder import OppenheimerSnyder
+
+            if OppenheimerSnyder(m, r0).family_end == "throat":
+                raise SceneError(
+                    f"[initial_data] areal_radius = {r0!r}: too compact for [analysis] kind "
+                    "= 'dust_collapse' (its exact Oppenheimer-Snyder maximal slices pass "
+                    "through a minimal surface before the lapse collapses, and are not "
+                    f"followed below R0 = 4.19 adm_mass); give areal_radius >= "
+                    f"{4.2 * m:.4g}, or a scene without the analysis")
 
 
 def _component(section: str, kind: str, table: dict | None) -> ComponentSpec:

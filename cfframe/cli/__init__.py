@@ -1,19 +1,22 @@
-"""The ``cfframe`` command line: plugins, scenes, run, bench, gw, compare, qe-sequence.
+"""The ``cfframe`` command line: plugins, scenes, run, bench, gw, compare, qe-sequence,
+sweep.
 
 The parser and :func:`main` (the ``cfframe`` console script, and ``python -m cfframe.cli``)
 live here; each command's handler lives in its own module: :mod:`.plugins`, :mod:`.scenes`,
-:mod:`.run`, :mod:`.bench`, and :mod:`.gw`, :mod:`.compare`, :mod:`.qe_sequence` (which
-also register their own arguments: ``add_parser(subparsers)`` and ``run(args) -> int``).
+:mod:`.run`, :mod:`.bench`, and :mod:`.gw`, :mod:`.compare`, :mod:`.qe_sequence`,
+:mod:`.sweep` (which also register their own arguments: ``add_parser(subparsers)`` and
+``run(args) -> int``).
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib
+import logging
 import sys
 import traceback
 
-from ..errors import EXIT_BAD_INPUT, EXIT_INTERNAL, CFFrameError, SceneError
+from ..errors import EXIT_BAD_INPUT, EXIT_INTERNAL, CFFrameError, Interrupted, SceneError
 from ..version import __version__
 from .bench import cmd_bench
 from .plugins import cmd_plugins
@@ -23,22 +26,29 @@ from .scenes import cmd_scenes
 EPILOG = """\
 exit codes:
   0  success
-  1  internal error (a bug: please report it with the traceback)
+  1  internal error (a bug: rerun with --log-level debug for the traceback and
+     report it)
   2  bad input: unknown scene/section/key/plugin, wrong type, out-of-range value,
      missing key, unreadable scene file; a --resume that changes a physics or unit key,
      a damaged checkpoint, an output directory locked by another run or steered outside
-     runs/ (one line naming it; nothing is written)
+     runs/, a plugin that cannot be loaded (one line naming it; nothing is written); a
+     bad environment: a full disk or quota, a read-only or unwritable directory (the
+     file being written is left out, the last checkpoint is intact)
   3  a field solve did not converge (final snapshot and time series written; the
      message gives the time and the residual history)
-  4  non-finite or invalid particle state (the time series is written)
-  130  interrupted (Ctrl-C): resume from the last checkpoint
+  4  non-finite or invalid particle state, or a plugin (EOS, hydro, field solver,
+     back-reaction) returned NaN/inf: the message names it (the time series is written)
+  5  cfframe sweep: one or more tasks failed (each named, with its error; the others ran)
+  130  interrupted (SIGINT, Ctrl-C): a checkpoint is written at the end of the step;
+     --resume continues it
+  143  terminated (SIGTERM): as 130
 see docs/failure-modes.md
 """
 
 #: optional subcommands living in their own modules: module must define
 #: ``add_parser(subparsers)`` and ``run(args) -> int``
 _SUBCOMMAND_MODULES = {"cfframe.cli.gw": "gw", "cfframe.cli.compare": "compare",
-                       "cfframe.cli.qe_sequence": "qe-sequence"}
+                       "cfframe.cli.qe_sequence": "qe-sequence", "cfframe.cli.sweep": "sweep"}
 
 
 def build_parser() -> tuple[argparse.ArgumentParser, dict]:
@@ -71,7 +81,11 @@ def build_parser() -> tuple[argparse.ArgumentParser, dict]:
                     "(default: runs/SCENE-PRESET)")
     sp.add_argument("--resume", action="store_true", help="continue from DIR/checkpoint.h5")
     sp.add_argument("--overwrite", action="store_true", help="replace an existing run in DIR")
-    sp.add_argument("--quiet", action="store_true", help="no progress bar")
+    sp.add_argument("--quiet", action="store_true", help="no progress display")
+    sp.add_argument("--json", action="store_true", help="print the outcome and headline "
+                    "numbers as one JSON object on stdout (progress stays on stderr)")
+    sp.add_argument("--print-config", action="store_true", help="print the resolved scene "
+                    "(preset and --set applied) as TOML and exit without running")
     handlers["run"] = cmd_run
 
     sp = sub.add_parser("bench", help="benchmarks of the hot paths, each beside a baseline "
@@ -91,27 +105,113 @@ def build_parser() -> tuple[argparse.ArgumentParser, dict]:
             raise
         mod.add_parser(sub)
         handlers[command] = mod.run
+    _add_logging_options(p, top=True)
+    for sp in sub.choices.values():  # every command, whichever module registered it
+        _add_logging_options(sp, top=False)
     return p, handlers
+
+
+LOG_LEVELS = ("debug", "info", "warning", "error", "critical")
+_NOISY_LOGGERS = ("matplotlib", "numba", "PIL", "h5py", "asyncio", "fsspec", "urllib3")
+
+
+def _add_logging_options(parser: argparse.ArgumentParser, *, top: bool) -> None:
+    """``--log-level LEVEL`` and ``-v`` (info; ``-vv`` debug) on the parser; on a
+    subcommand's parser they default to SUPPRESS, so ``cfframe -v run`` and ``cfframe run
+    -v`` both work."""
+    taken = set(parser._option_string_actions)  # a command's own options come first
+    default = {} if top else {"default": argparse.SUPPRESS}
+    if "--log-level" not in taken:
+        parser.add_argument("--log-level", choices=LOG_LEVELS, type=str.lower,
+                            help="logging level of cfframe and its plugins (default: "
+                                 "warning; debug also prints the traceback of any error)",
+                            **({"default": None} if top else default))
+    flags = [f for f in ("-v", "--verbose") if f not in taken]
+    if flags:
+        parser.add_argument(*flags, dest="verbose", action="count",
+                            help="more log output: -v info, -vv debug",
+                            **({"default": 0} if top else default))
+
+
+class _Formatter(logging.Formatter):
+    def format(self, record):
+        record.levelname_lower = record.levelname.lower()
+        return super().format(record)
+
+
+class _StderrHandler(logging.StreamHandler):
+    """A handler writing to whatever ``sys.stderr`` is when a record is emitted."""
+
+    @property
+    def stream(self):
+        return sys.stderr
+
+    @stream.setter
+    def stream(self, value):
+        pass
+
+
+def configure_logging(level: str | None, verbose: int = 0) -> int:
+    """Standard :mod:`logging` to stderr, one line per record (``cfframe: warning:
+    [cfframe.sph] ...``); returns the level."""
+    if level:
+        lvl = getattr(logging, level.upper())
+    else:
+        lvl = {0: logging.WARNING, 1: logging.INFO}.get(verbose or 0, logging.DEBUG)
+    handler = _StderrHandler()
+    handler.setFormatter(_Formatter("cfframe: %(levelname_lower)s: [%(name)s] %(message)s"))
+    root = logging.getLogger()
+    for h in list(root.handlers):
+        if isinstance(h, _StderrHandler):
+            root.removeHandler(h)
+    root.addHandler(handler)
+    root.setLevel(lvl)
+    for noisy in _NOISY_LOGGERS:  # their debug output is not cfframe's
+        logging.getLogger(noisy).setLevel(max(lvl, logging.WARNING))
+    return lvl
+
+
+def _first_line(exc: BaseException) -> str:
+    text = str(exc).strip().splitlines()
+    return text[0] if text else ""
 
 
 def main(argv=None) -> int:
     parser, handlers = build_parser()
     args = parser.parse_args(argv)
+    level = configure_logging(getattr(args, "log_level", None), getattr(args, "verbose", 0))
+    debug = level <= logging.DEBUG
     if not args.command:
         parser.print_help()
         return EXIT_BAD_INPUT
     try:
         return int(handlers[args.command](args) or 0)
     except SceneError as exc:
+        if debug:
+            traceback.print_exc()
         print(f"cfframe: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except CFFrameError as exc:
+        if debug:
+            traceback.print_exc()
         print(f"cfframe: error: {exc}", file=sys.stderr)
+        return exc.exit_code
+    except Interrupted as exc:
+        if debug:  # where it was stopped
+            traceback.print_exc()
+        print(f"cfframe: interrupted: {exc}", file=sys.stderr)
         return exc.exit_code
     except KeyboardInterrupt:
         print("cfframe: interrupted", file=sys.stderr)
         return 130
-    except Exception:  # noqa: BLE001 - exit code 1 with the traceback for bug reports
-        traceback.print_exc()
+    except Exception as exc:  # noqa: BLE001 - exit code 1: a bug
+        if debug:
+            traceback.print_exc()
+            print(f"cfframe: internal error (a bug; please report it with the traceback "
+                  f"above): {type(exc).__name__}: {_first_line(exc)}", file=sys.stderr)
+        else:
+            print(f"cfframe: internal error (a bug): {type(exc).__name__}: "
+                  f"{_first_line(exc)}; rerun with --log-level debug for the traceback "
+                  "and report it", file=sys.stderr)
         return EXIT_INTERNAL
 

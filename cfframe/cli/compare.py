@@ -1,8 +1,15 @@
-"""``cfframe compare PROBLEM --solvers a,b,c``: accuracy against cost of the field solvers."""
+"""``cfframe compare PROBLEM --solvers a,b,c``: accuracy against cost of the field solvers.
+
+Progress goes to stderr (also with ``--json``, whose records alone are on stdout); an
+output directory that is not empty is refused unless ``--overwrite``; the exit code is 3
+when any rung failed (a solver refusing a problem with more bodies than it solves is not
+a failure), 0 when every rung ran.
+"""
 
 from __future__ import annotations
 
 import json
+import math
 import sys
 from pathlib import Path
 
@@ -18,9 +25,12 @@ def add_parser(sub) -> None:
                     help="slice of each solver's resolution ladder by label")
     sp.add_argument("--out", default=None, metavar="DIR", help="output directory "
                     "(default: compare/PROBLEM)")
-    sp.add_argument("--json", action="store_true", help="print the records as JSON")
+    sp.add_argument("--json", action="store_true", help="print the records as JSON on "
+                    "stdout (progress stays on stderr)")
+    sp.add_argument("--overwrite", action="store_true", help="replace the files of an "
+                    "earlier comparison in the output directory")
     sp.add_argument("--list", action="store_true", help="list the problems and ladders")
-    sp.add_argument("--timeout", type=float, default=900.0, help="seconds per rung")
+    sp.add_argument("--timeout", type=float, default=900.0, help="seconds per rung (> 0)")
     sp.add_argument("--t-end", type=float, default=10.0, help="simulated time of the "
                     "dynamical runs when PROBLEM is a scene (default 10)")
 
@@ -66,8 +76,15 @@ def run(args) -> int:
                     f"{s}: {', '.join(labels)}" for s, labels in ladders.items()))
         if not sep:
             args.ladder = f"{lo}..{lo}"
+    for flag, value in (("--timeout", args.timeout), ("--t-end", args.t_end)):
+        if not (value > 0 and math.isfinite(value)):
+            raise SceneError(f"{flag} {value!r}: out of range, must be a positive number")
     out = Path(args.out) if args.out else Path("compare") / args.problem
-    progress = None if args.json else (lambda msg: print(msg, file=sys.stderr, flush=True))
+    _check_out(out, args.overwrite)
+
+    def progress(msg):
+        print(msg, file=sys.stderr, flush=True)
+
     if args.problem in PROBLEMS:
         records = compare(args.problem, solvers, ladder=args.ladder, timeout=args.timeout,
                           progress=progress)
@@ -82,5 +99,21 @@ def run(args) -> int:
     else:
         print(format_table(records))
         print(f"\nwrote {out / 'compare.json'} and {out / 'accuracy_vs_cost.png'}")
-    failed = [r for r in records if r.get("failed")]
-    return 0 if not failed or len(failed) < len(records) else 3
+    failed = [r for r in records if r.get("failed")
+              and not str(r["failed"]).startswith("refused:")]
+    for r in failed:
+        print(f"cfframe: compare: {r['solver']} {r.get('resolution', '?')} failed: "
+              f"{r['failed']}", file=sys.stderr)
+    return 3 if failed else 0
+
+
+def _check_out(out: Path, overwrite: bool) -> None:
+    """The output directory: refused if it is a file, or not empty without --overwrite
+    (checked before any rung runs)."""
+    from ..errors import RunDirectoryError
+
+    if out.exists() and not out.is_dir():
+        raise RunDirectoryError(f"--out {str(out)!r} is a file, not a directory")
+    if out.is_dir() and not overwrite and any(out.iterdir()):
+        raise RunDirectoryError(f"output directory {str(out)!r} is not empty (use "
+                                "--overwrite to replace its comparison, or another --out)")

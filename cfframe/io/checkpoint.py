@@ -112,7 +112,9 @@ def file_digest(f: h5py.File) -> str:
 
 
 def write_checkpoint(path, tree: dict[str, Any], provenance: dict[str, Any]) -> None:
-    with atomic_h5(path) as f:
+    """Write a checkpoint atomically (a failed write -- a full disk -- leaves the previous
+    one whole: :class:`~cfframe.errors.OutputWriteError`)."""
+    with atomic_h5(path, "the checkpoint") as f:
         write_tree(f, tree)
         write_provenance(f, provenance)
         f.flush()

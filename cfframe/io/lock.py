@@ -74,8 +74,10 @@ class RunLock:
             try:
                 fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o666)
             except OSError as exc:
+                name = errno.errorcode.get(exc.errno, "") if exc.errno else ""
                 raise RunDirectoryError(f"cannot create the lock file {str(self.path)!r}: "
-                                        f"{exc.strerror or exc}") from None
+                                        f"{exc.strerror or exc}{f' ({name})' if name else ''}"
+                                        ) from None
             if fcntl is not None:
                 try:
                     fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
@@ -92,9 +94,16 @@ class RunLock:
             if not same:
                 os.close(fd)
                 continue
-            os.ftruncate(fd, 0)
-            os.write(fd, f"{os.getpid()} {socket.gethostname()}\n".encode())
-            os.fsync(fd)
+            try:
+                os.ftruncate(fd, 0)
+                os.write(fd, f"{os.getpid()} {socket.gethostname()}\n".encode())
+                os.fsync(fd)
+            except OSError as exc:  # a full disk or quota: the directory cannot be used
+                os.close(fd)
+                name = errno.errorcode.get(exc.errno, "") if exc.errno else ""
+                raise RunDirectoryError(f"cannot write the lock file {str(self.path)!r}: "
+                                        f"{exc.strerror or exc}{f' ({name})' if name else ''}"
+                                        ) from None
             self._fd = fd
             return self
         raise self._refuse(*_owner(self.path))
