@@ -28,6 +28,7 @@ nav:
   - Failure modes: failure-modes.md
   - Writing plugins: writing-plugins.md
   - Benchmarks: benchmarks.md
+  - Surveys on Dask (cfframe sweep): sweep.md
   - Physics:
       - CF algebra: cf-physics.md
       - OV stars and radial modes: tov.md

@@ -73,12 +73,35 @@ def run(scene, out=None, *, preset: str = "quick", overrides=(), resume: bool = 
                 overwrite=overwrite)
 
 
+def open_run(path):
+    """Read a run directory back: a :class:`cfframe.io.run_reader.RunOutput` with the time
+    series as an ``xarray.Dataset`` (``.timeseries``), ``.analysis`` (analysis.json),
+    ``.scene``, ``.provenance``, ``.units`` and the snapshots, read one at a time
+    (``.snapshot(i)``, iteration).  Needs xarray (imported when called, not by ``import cfframe``).
+    """
+    from .io.run_reader import open_run as _open_run
+
+    return _open_run(path)
+
+
+def __getattr__(name: str):
+    # ``cfframe.sweep``: the module cfframe.sweep, imported on first use (it imports Dask
+    # only when a sweep runs); calling it, ``cfframe.sweep(path, out, ...)``, runs a sweep
+    if name == "sweep":
+        import importlib
+
+        return importlib.import_module(".sweep", __name__)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
 __all__ = [
     "__version__",
     "available",
     "create",
     "load_scene",
     "run",
+    "sweep",
+    "open_run",
     "Units",
     "CFFrameError",
     "SceneError",

@@ -30,7 +30,7 @@ the package face ``cfframe`` itself is matched exactly)::
        diagnostics, quadrupole, stepping, testing,
        initial_data, scenes
     4  scene, analyses, evolve, gw, bench             a run and what is measured on it
-    5  compare, envelopes, cli                        drivers of many runs, command lines
+    5  compare, envelopes, sweep, cli                 drivers of many runs, command lines
     6  cfframe (the package face)                     on top of everything
 
 A new core module without a layer fails ``test_every_core_module_has_a_layer``: add it
@@ -87,6 +87,7 @@ LAYERS: dict[str, int] = {
     # 5: drivers of many runs, command lines
     "cfframe.compare": 5,
     "cfframe.envelopes": 5,
+    "cfframe.sweep": 5,
     "cfframe.cli": 5,
     # 6: the package face
     "cfframe": 6,
