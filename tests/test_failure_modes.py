@@ -679,7 +679,21 @@ def _start(cmd, env, out):
     return proc
 
 
-def test_sigint_checkpoints_the_step_and_resume_is_bit_identical(standin, tmp_path, capfd):
+@pytest.fixture
+def signals_not_ignored():
+    """A shell starts background jobs (nohup, ``&``, some CI runners) with SIGINT ignored,
+    and cfframe leaves an ignored signal ignored (by design): the in-process signal tests
+    restore the default handlers first, and put the inherited ones back afterwards."""
+    saved = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    yield
+    for s, h in saved.items():
+        signal.signal(s, h)
+
+
+def test_sigint_checkpoints_the_step_and_resume_is_bit_identical(standin, tmp_path, capfd,
+                                                               signals_not_ignored):
     """SIGINT (sent to the process by a hook in the middle of step 13): the run ends the
     step, checkpoints it and exits 130 with one line; --resume then ends exactly where an
     uninterrupted run ends.  (The test below sends SIGTERM to a real `cfframe run`.)"""
@@ -775,7 +789,7 @@ def test_sigterm_on_the_real_ov1_scene_resumes_bit_identically(tmp_path):
     _assert_same_run(out, ref)
 
 
-def test_stop_signals_outside_the_steps_stop_at_once():
+def test_stop_signals_outside_the_steps_stop_at_once(signals_not_ignored):
     """Outside the steps (set-up, analysis) a signal raises at once; during them the first
     is recorded and the second raises; the old handlers come back."""
     from cfframe.errors import Interrupted

@@ -29,11 +29,12 @@ from cfframe.initial_data.quasi_equilibrium.solver import (
 from cfframe.physics import cf, helical
 
 MB = 0.14614
-#: the star quadrature with the coarse azimuth (16 phi points) for the tests at d = 4 that
-#: check something else than the quadrature (corotation, unequal masses): at d = 4 it gives
+#: the star quadrature with the coarse azimuth (16 phi points) for these tests at d = 4,
+#: which check something else than the quadrature (the default 16 x 10 x 36 runs in
+#: tests/test_qc_holds_equilibrium.py, through the builder): at d = 4 it gives
 #: Omega to 1.1e-5 of the dense 16 x 14 x 36 (measured: 0.05968700 against 0.05968764) and
-#: the same virial error (5.8e-5), in half the time; near contact it is too coarse (the
-#: module fixture and docs/quasi-equilibrium.md use the default)
+#: the same virial error (5.8e-5), in half the time; near contact it is too coarse
+#: (docs/quasi-equilibrium.md)
 WIDE_GRID = (16, 10, 16)
 
 
@@ -49,7 +50,8 @@ def _solver(res=(9, 7, 6)):
 
 @pytest.fixture(scope="module")
 def binary():
-    return solve_binary(_eos(), (MB, MB), 4.0, field_solver=_solver(), tolerance=1e-7)
+    return solve_binary(_eos(), (MB, MB), 4.0, field_solver=_solver(), tolerance=1e-7,
+                        grid=WIDE_GRID)
 
 
 def test_converged_with_the_requested_baryon_masses(binary):
