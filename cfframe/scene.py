@@ -248,14 +248,7 @@ def _read_scene_text(name_or_path: str | Path) -> tuple[str, str]:
         if p.is_dir():
             raise SceneError(f"scene file {str(p)!r} is a directory, not a scene file "
                              f"(built-in scenes: {', '.join(builtin_scenes())})")
-        if not p.is_file():
-            raise SceneError(f"scene file {str(p)!r} does not exist")
-        try:
-            raw = p.read_bytes()
-        except OSError as exc:
-            raise SceneError(f"scene file {str(p)!r} cannot be read: "
-                             f"{exc.strerror or exc}") from None
-        return _decode(raw, str(p)), str(p)
+        return read_text_file(p, "scene file"), str(p)
     name = str(name_or_path)
     if not _is_builtin(name):
         listed = ", ".join(builtin_scenes()) or "(none)"
@@ -265,12 +258,25 @@ def _read_scene_text(name_or_path: str | Path) -> tuple[str, str]:
         f"builtin:{name}"
 
 
-def _decode(raw: bytes, source: str) -> str:
+def read_text_file(path, what: str) -> str:
+    """The UTF-8 text of an input file (a scene, a sweep), or a one-line
+    :class:`SceneError` naming ``what`` and the path: missing, unreadable, not UTF-8."""
+    p = Path(path)
+    if not p.is_file():
+        raise SceneError(f"{what} {str(p)!r} does not exist")
+    try:
+        raw = p.read_bytes()
+    except OSError as exc:
+        raise SceneError(f"{what} {str(p)!r} cannot be read: {exc.strerror or exc}") from None
+    return _decode(raw, str(p), what)
+
+
+def _decode(raw: bytes, source: str, what: str = "scene file") -> str:
     try:
         return raw.decode("utf-8")
     except UnicodeDecodeError as exc:
         raise SceneError(f"{source}: not UTF-8 text (byte 0x{raw[exc.start]:02x} at offset "
-                         f"{exc.start}); save the scene file as UTF-8") from None
+                         f"{exc.start}); save the {what} as UTF-8") from None
 
 
 def _plain(value: Any, key: str) -> Any:

@@ -179,19 +179,10 @@ def _flatten(table: dict[str, Any], prefix: str = "") -> dict[str, Any]:
 
 def load_sweep(path: str | Path) -> SweepSpec:
     """Read and validate a sweep file; every task's scene is validated too."""
+    from ..scene import read_text_file
+
     p = Path(path)
-    if not p.is_file():
-        raise SceneError(f"sweep file {str(p)!r} does not exist")
-    try:
-        raw = p.read_bytes()
-    except OSError as exc:
-        raise SceneError(f"sweep file {str(p)!r} cannot be read: {exc.strerror or exc}"
-                         ) from None
-    try:
-        text = raw.decode("utf-8")
-    except UnicodeDecodeError as exc:
-        raise SceneError(f"{p}: not UTF-8 text (byte 0x{raw[exc.start]:02x} at offset "
-                         f"{exc.start})") from None
+    text = read_text_file(p, "sweep file")
     return loads_sweep(text, source=str(p), base_dir=p.resolve().parent)
 
 
