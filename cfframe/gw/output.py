@@ -25,6 +25,7 @@ from typing import Any
 
 import numpy as np
 
+from ..io.provenance import plain_attributes
 from ..units import Units
 from ..version import __version__
 from .losses import Radiated
@@ -278,17 +279,6 @@ class GWData:
                           channel=f"cfframe:{name}")
 
 
-def _attrs(obj) -> dict[str, Any]:
-    out = {}
-    for k, v in obj.attrs.items():
-        if isinstance(v, bytes):
-            v = v.decode()
-        elif isinstance(v, np.generic):
-            v = v.item()
-        out[k] = v
-    return out
-
-
 def read_gw(path) -> GWData:
     """Read a ``gw.h5`` (a file, or a run directory holding one) into a :class:`GWData`."""
     import h5py
@@ -302,8 +292,8 @@ def read_gw(path) -> GWData:
         def get(name):
             return h5[name][()] if name in h5 else None
 
-        attrs = _attrs(h5)
-        groups = {k: _attrs(h5[k]) for k in h5 if isinstance(h5[k], h5py.Group)}
+        attrs = plain_attributes(h5)
+        groups = {k: plain_attributes(h5[k]) for k in h5 if isinstance(h5[k], h5py.Group)}
         signal = {k: h5["signal"][k][()] for k in h5["signal"]} if "signal" in h5 else {}
         calculated = ({k: h5["calculated"][k][()] for k in h5["calculated"]}
                       if "calculated" in h5 else None)

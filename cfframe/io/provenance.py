@@ -8,7 +8,8 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["write_provenance", "read_provenance", "jsonable"]
+__all__ = ["write_provenance", "read_provenance", "jsonable", "plain_attribute",
+           "plain_attributes"]
 
 
 def jsonable(obj: Any):
@@ -41,6 +42,26 @@ def write_provenance(h5file, provenance: dict[str, Any]) -> None:
     for k, v in provenance.get("units", {}).items():
         u.attrs[k] = v
         h5file.attrs[k] = v
+
+
+def plain_attribute(value):
+    """An HDF5 attribute as Python sees it: str for (numpy) bytes, the element of a
+    one-element array (SWIFT writes header scalars so), a Python number for a numpy
+    scalar; anything else (arrays) unchanged."""
+    import numpy as np
+
+    if isinstance(value, np.ndarray) and value.size == 1:
+        value = value.reshape(-1)[0]
+    if isinstance(value, bytes | np.bytes_):
+        return value.decode("utf-8")
+    if isinstance(value, np.generic):
+        return value.item()
+    return value
+
+
+def plain_attributes(obj) -> dict[str, Any]:
+    """Every attribute of an HDF5 object through :func:`plain_attribute`."""
+    return {k: plain_attribute(v) for k, v in obj.attrs.items()}
 
 
 def read_provenance(h5file) -> dict[str, Any]:

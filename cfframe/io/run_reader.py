@@ -34,22 +34,12 @@ import h5py
 import numpy as np
 
 from ..units import Units
-from .provenance import read_provenance
+from .provenance import plain_attribute, read_provenance
 from .timeseries import CARTESIAN_LABELS, TIME_DIM, quantity_units, timeseries_dims
 
 __all__ = ["RunOutput", "open_run", "timeseries_dataset"]
 
 _SNAP_RE = re.compile(r"^snap_(\d+)\.h5$")
-
-
-def _scalar(v):
-    if isinstance(v, bytes | np.bytes_):
-        return v.decode("utf-8")
-    if isinstance(v, np.ndarray) and v.size == 1:
-        v = v.reshape(-1)[0]
-    if isinstance(v, np.generic):
-        return v.item()
-    return v
 
 
 def timeseries_dataset(path):
@@ -73,10 +63,10 @@ def timeseries_dataset(path):
     if not path.is_file():
         raise FileNotFoundError(f"{path}: no such file")
     with h5py.File(path, "r") as f:
-        root = {k: _scalar(v) for k, v in f.attrs.items()}
+        root = {k: plain_attribute(v) for k, v in f.attrs.items()}
         mass = root.get("UnitMass_in_Msun")
         if mass is None and "Units" in f:
-            mass = _scalar(f["Units"].attrs.get("UnitMass_in_Msun"))
+            mass = plain_attribute(f["Units"].attrs.get("UnitMass_in_Msun"))
         if TIME_DIM not in f:
             raise ValueError(f"{path}: no dataset 't'")
         t = np.asarray(f[TIME_DIM][()], dtype=float)
@@ -85,7 +75,7 @@ def timeseries_dataset(path):
             if not isinstance(ds, h5py.Dataset) or name == TIME_DIM or ds.is_scale:
                 continue
             arr = ds[()]
-            attrs = {k: _scalar(v) for k, v in ds.attrs.items()
+            attrs = {k: plain_attribute(v) for k, v in ds.attrs.items()
                      if k not in ("DIMENSION_LIST", "REFERENCE_LIST", "CLASS", "NAME")}
             if not attrs:
                 attrs = quantity_units(name, None if mass is None else float(mass))
@@ -94,7 +84,7 @@ def timeseries_dataset(path):
             else:
                 dims = timeseries_dims(name, arr.shape)
             variables[name] = (dims, arr, attrs)
-        t_attrs = {k: _scalar(v) for k, v in f[TIME_DIM].attrs.items()
+        t_attrs = {k: plain_attribute(v) for k, v in f[TIME_DIM].attrs.items()
                    if k not in ("DIMENSION_LIST", "REFERENCE_LIST", "CLASS", "NAME")}
     if not t_attrs:
         t_attrs = quantity_units(TIME_DIM, None if mass is None else float(mass))
@@ -159,7 +149,7 @@ class RunOutput:
         out = []
         for p in self.snapshot_paths:
             with h5py.File(p, "r") as f:
-                out.append(float(_scalar(f["Header"].attrs["Time"])))
+                out.append(float(plain_attribute(f["Header"].attrs["Time"])))
         return np.asarray(out)
 
     def analysis_table(self, name: str):

@@ -98,7 +98,7 @@ from ..units import MSUN_SI, Units
 from ..version import __version__
 from .atomic import atomic_h5
 from .checkpoint import read_tree, write_tree
-from .provenance import read_provenance, write_provenance
+from .provenance import plain_attribute, read_provenance, write_provenance
 
 __all__ = ["write_snapshot", "read_snapshot", "Snapshot", "snapshot_name", "box_size_for",
            "SNAPSHOT_FORMAT", "SMOOTHING_LENGTH_FACTOR", "SWIFT_KERNEL_GAMMA",
@@ -437,16 +437,6 @@ class Snapshot:
         return self.data[name]
 
 
-def _plain(value):
-    """A header attribute as Python sees it: str for bytes, scalar for a 1-element array."""
-    if isinstance(value, bytes | np.bytes_):
-        return value.decode("utf-8")
-    if isinstance(value, np.ndarray) and value.shape == (1,):
-        value = value[0]
-        return value.decode("utf-8") if isinstance(value, bytes | np.bytes_) else value
-    return value
-
-
 def _stored_data(raw: dict[str, np.ndarray], header: dict[str, Any]) -> dict[str, np.ndarray]:
     """The datasets of a format-2 file in cfframe's conventions: the stored particles, x^i,
     h, the stored masses, the earlier dataset names."""
@@ -481,11 +471,11 @@ def read_snapshot(path) -> Snapshot:
     byte strings decoded and one-element arrays as scalars; ``provenance["units"]``
     cfframe's unit attributes."""
     with h5py.File(path, "r") as f:
-        header = {k: _plain(v) for k, v in f["Header"].attrs.items()}
+        header = {k: plain_attribute(v) for k, v in f["Header"].attrs.items()}
         g = f["PartType0"]
         raw = {k: g[k][()] for k in g}
         prov = read_provenance(f) if "Provenance" in f else {}
-        root = {k: _plain(v) for k, v in f.attrs.items()}
+        root = {k: plain_attribute(v) for k, v in f.attrs.items()}
         layout = read_tree(f["Layout"]) if "Layout" in f else None
     if "CfframeSnapshotFormat" in header:
         data = _stored_data(raw, header)
