@@ -277,18 +277,24 @@ def attachment_and_pileup():
     numbers["attachment"] = out
 
 
+def write_synthetic_run(run: Path, t, qd) -> Path:
+    """A run directory holding only the ``timeseries.h5`` that ``cfframe gw`` reads: t and
+    dQ/dt in units of M_ch for two 1.4 M_sun stars (also used by readback_figures.py)."""
+    run.mkdir(parents=True, exist_ok=True)
+    with h5py.File(run / "timeseries.h5", "w") as h5:
+        h5["t"], h5["quadrupole_dot"] = t, qd
+        for k, v in Units(1.4 * 2 ** -0.2).as_attrs().items():
+            h5.attrs[k] = v
+    return run
+
+
 def cli_example():
     """`cfframe gw` on a synthetic quasi-equilibrium run (the figures it writes)."""
     rel = gw.paper_relations(MCH)
     t = qe_times(1490.0)
     qd, f = gw.quasi_equilibrium_signal(rel, t, f_initial=0.004)
     with tempfile.TemporaryDirectory() as tmp:
-        run = Path(tmp) / "run"
-        run.mkdir()
-        with h5py.File(run / "timeseries.h5", "w") as h5:
-            h5["t"], h5["quadrupole_dot"] = t, qd
-            for k, v in Units(1.4 * 2 ** -0.2).as_attrs().items():
-                h5.attrs[k] = v
+        run = write_synthetic_run(Path(tmp) / "run", t, qd)
         rc = gw_cli.main([str(run)])
         if rc != 0:
             sys.exit(f"cfframe gw failed with exit code {rc}")

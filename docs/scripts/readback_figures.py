@@ -21,7 +21,6 @@ import sys
 import tempfile
 from pathlib import Path
 
-import h5py
 import matplotlib
 
 matplotlib.use("Agg")
@@ -57,23 +56,18 @@ def xarray_figure(run_dir: Path) -> dict:
 
 
 def gwpy_figure() -> dict:
+    from gw_checks import write_synthetic_run  # the same synthetic run as docs/gw.md's
     from gwpy.timeseries import TimeSeries
 
     from cfframe import gw
     from cfframe.cli import gw as gw_cli
-    from cfframe.units import Units
 
     rng = np.random.default_rng(SEED)
     t = np.cumsum(0.5 + 0.3 * rng.random(int(1490.0 / 0.65) + 10))
     t = np.concatenate([[0.0], t[t < 1490.0]])
     qd, _ = gw.quasi_equilibrium_signal(gw.paper_relations(1.0), t, f_initial=0.004)
     with tempfile.TemporaryDirectory() as tmp:
-        run = Path(tmp) / "run"
-        run.mkdir()
-        with h5py.File(run / "timeseries.h5", "w") as h5:
-            h5["t"], h5["quadrupole_dot"] = t, qd
-            for k, v in Units(1.4 * 2 ** -0.2).as_attrs().items():
-                h5.attrs[k] = v
+        run = write_synthetic_run(Path(tmp) / "run", t, qd)
         rc = gw_cli.main([str(run), "--inclination", "30", "--gps-start", "1000000000",
                           "--no-figures"])
         if rc != 0:
